@@ -1,0 +1,138 @@
+"""Resolve a configuration once: defaults file -> user TOML -> ``section.key=value`` overrides ->
+a frozen :class:`~detachwave.config.schema.Config`. Every error names the key and what is allowed."""
+from __future__ import annotations
+
+import copy
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import tomli_w
+from pydantic import ValidationError
+
+from detachwave.config.schema import Config
+from detachwave.errors import UserInputError
+
+COMPRESSIBILITY_KEYS = ("poisson_ratio", "bulk_to_shear_ratio", "d1")
+
+
+def defaults_text() -> str:
+    """The defaults file, with its comments and units (what `detachwave config show` prints)."""
+    return resources.files("detachwave.config").joinpath("defaults.toml").read_text()
+
+
+def default_dict() -> dict[str, dict[str, Any]]:
+    return tomllib.loads(defaults_text())
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file, turning a missing, unreadable or malformed file into a UserInputError."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise UserInputError(f"config file '{path}' does not exist; give the path of a TOML file "
+                             "(see `detachwave config show` for the keys)") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise UserInputError(f"config file '{path}' cannot be read: {err}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserInputError(f"config file '{path}' is not valid TOML: {err}") from None
+
+
+def parse_override(item: str) -> tuple[str, str, Any]:
+    """``"section.key=value"`` -> (section, key, value); the value is read as TOML, else as a string."""
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise UserInputError(f"override '{item}' must look like section.key=value, "
+                             "e.g. loading.sliding_velocity=3.0")
+    name, raw = item.split("=", 1)
+    section, key = name.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return section, key, value
+
+
+def merge(base: Mapping[str, Any], update: Mapping[str, Any], source: str) -> dict[str, Any]:
+    """Merge ``update`` into a copy of ``base`` section by section; unknown sections/keys are errors.
+
+    A compressibility key in ``update`` replaces the one in ``base`` (they are alternatives).
+    """
+    out = copy.deepcopy(dict(base))
+    defaults = default_dict()
+    for section, values in update.items():
+        if section not in defaults:
+            raise UserInputError(f"{source}: unknown section [{section}]; allowed sections: "
+                                 f"{', '.join(defaults)}")
+        if not isinstance(values, Mapping):
+            raise UserInputError(f"{source}: [{section}] must be a table of keys, got {values!r}")
+        target = out.setdefault(section, {})
+        for key, value in values.items():
+            _check_known(section, key, source)
+            if section == "material" and key in COMPRESSIBILITY_KEYS:
+                for other in COMPRESSIBILITY_KEYS:
+                    if other != key and other in target and other not in values:
+                        del target[other]
+            target[key] = value
+    return out
+
+
+def _check_known(section: str, key: str, source: str) -> None:
+    fields = Config.model_fields[section].annotation.model_fields
+    if key not in fields:
+        raise UserInputError(f"{source}: unknown key '{key}' in section [{section}]; allowed keys: "
+                             f"{', '.join(fields)}")
+
+
+def build(data: Mapping[str, Any], source: str = "config") -> Config:
+    """Validate a merged dict into a frozen Config, with messages that name section.key."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        lines = []
+        for e in err.errors():
+            where = ".".join(str(p) for p in e["loc"]) or "config"
+            value = e.get("input")
+            shown = "" if isinstance(value, dict) else f" (got {value!r})"
+            lines.append(f"{where}: {e['msg']}{shown}")
+        raise UserInputError(f"{source} is invalid: " + "; ".join(lines) +
+                             ". See `detachwave config show` for the allowed values.") from None
+
+
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = (),
+                base: Mapping[str, Any] | None = None) -> Config:
+    """The resolved, frozen config: defaults, then the TOML file at ``path``, then ``overrides``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A user TOML file; None uses the defaults (or ``base``) alone.
+    overrides : iterable of str
+        ``"section.key=value"`` items applied last.
+    base : mapping, optional
+        A dict to start from instead of the defaults file (e.g. an embedded demo case).
+    """
+    data = default_dict() if base is None else merge(default_dict(), base, "base config")
+    if path is not None:
+        data = merge(data, read_toml(path), f"config file '{path}'")
+    for item in overrides:
+        section, key, value = parse_override(item)
+        data = merge(data, {section: {key: value}}, f"override '{item}'")
+    return build(data, "config" if path is None else f"config file '{path}'")
+
+
+def default_config() -> Config:
+    return load_config()
+
+
+def to_dict(config: Config) -> dict[str, Any]:
+    """Plain nested dict without unset (None) alternatives, ready for TOML."""
+    return config.model_dump(exclude_none=True)
+
+
+def to_toml(config: Config) -> str:
+    """The fully resolved config as TOML text (what a run folder stores as config.toml)."""
+    return tomli_w.dumps(to_dict(config))

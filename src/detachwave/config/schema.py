@@ -1,0 +1,113 @@
+"""Typed, frozen configuration. Built once at the edge by :mod:`detachwave.config.load`; nothing
+below this package reads a parameter by string."""
+from __future__ import annotations
+
+from typing import Literal, Optional
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Geometry(_Section):
+    kind: Literal["half_disk", "block"] = "half_disk"
+    radius: float = Field(0.020, gt=0)
+    width: float = Field(0.024, gt=0)
+    height: float = Field(0.009, gt=0)
+    depth: float = Field(0.0, ge=0)
+    element_size_contact: float = Field(1e-4, gt=0)
+    element_size_far: float = Field(1e-3, gt=0)
+    fine_zone_width: float = Field(0.020, ge=0)
+    grading: float = Field(1.15, gt=1.0, le=2.0)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.element_size_far < self.element_size_contact:
+            raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
+                             f"element_size_contact ({self.element_size_contact})")
+        smallest = min(self.width, self.height)
+        if self.element_size_contact > smallest / 2:
+            raise ValueError(f"element_size_contact = {self.element_size_contact} m is larger than half the "
+                             f"body (width {self.width} m, height {self.height} m); use a smaller element size")
+        if self.kind == "half_disk":
+            if self.height >= self.radius:
+                raise ValueError(f"height = {self.height} m must be below radius = {self.radius} m "
+                                 "(the modelled cap is the lower part of the half-disk)")
+            half_chord = (self.radius ** 2 - (self.radius - self.height) ** 2) ** 0.5
+            if self.width / 2 > half_chord:
+                raise ValueError(f"width/2 = {self.width / 2} m exceeds the chord half-width {half_chord:.4g} m "
+                                 f"of the disk at height {self.height} m; reduce width or raise height")
+        return self
+
+
+class Material(_Section):
+    youngs_modulus: float = Field(1.1e6, gt=0)
+    poisson_ratio: Optional[float] = Field(None, gt=-1.0, lt=0.5)
+    bulk_to_shear_ratio: Optional[float] = Field(None, gt=0)
+    d1: Optional[float] = Field(None, gt=0)
+    density: float = Field(1150.0, gt=0)
+
+    @model_validator(mode="after")
+    def _one_compressibility(self):
+        given = [k for k in ("poisson_ratio", "bulk_to_shear_ratio", "d1") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of poisson_ratio, bulk_to_shear_ratio, d1 (got {given or 'none'})")
+        if self.d1 is not None and 2.0 / self.d1 <= self.youngs_modulus / 9.0:
+            raise ValueError(f"d1 = {self.d1} 1/Pa gives K = 2/d1 <= E/9, which has no positive shear modulus")
+        return self
+
+
+class Contact(_Section):
+    enforcement: Literal["kinematic", "penalty"] = "kinematic"
+    static_friction: float = Field(1.5, ge=0)
+    kinetic_friction: float = Field(1.0, ge=0)
+    friction_decay: float = Field(0.0, ge=0)
+    penalty_stiffness: float = Field(0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _mu(self):
+        if self.kinetic_friction > self.static_friction:
+            raise ValueError(f"kinetic_friction ({self.kinetic_friction}) must not exceed "
+                             f"static_friction ({self.static_friction})")
+        return self
+
+
+class Loading(_Section):
+    indentation_depth: float = Field(1e-3, ge=0)
+    normal_force: float = Field(0.0, ge=0)
+    indentation_time: float = Field(2e-3, gt=0)
+    hold_time: float = Field(1.5e-3, ge=0)
+    indentation_damping: float = Field(6000.0, ge=0)
+    sliding_velocity: float = 3.0
+    ramp_time: float = Field(1e-4, gt=0)
+    sliding_time: float = Field(6e-3, ge=0)
+
+
+class Solver(_Section):
+    safety_factor: float = Field(0.9, gt=0, le=1.0)
+    time_step: float = Field(0.0, ge=0)
+    force_time_step: bool = False
+    bulk_viscosity_linear: float = Field(0.06, ge=0)
+    bulk_viscosity_quadratic: float = Field(1.2, ge=0)
+    hourglass_stiffness: float = Field(0.05, ge=0)
+    threads: int = Field(0, ge=0)
+    energy_error_limit: float = Field(0.5, gt=0)
+
+
+class Output(_Section):
+    frame_interval: float = Field(1e-6, gt=0)
+    kymograph_spacing: float = Field(1e-4, gt=0)
+    fields_interval: float = Field(0.0, ge=0)
+    checkpoint_interval: float = Field(300.0, ge=0)
+    flush_frames: int = Field(200, ge=1)
+
+
+class Config(_Section):
+    geometry: Geometry = Geometry()
+    material: Material = Material(bulk_to_shear_ratio=20.0)
+    contact: Contact = Contact()
+    loading: Loading = Loading()
+    solver: Solver = Solver()
+    output: Output = Output()

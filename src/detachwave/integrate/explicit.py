@@ -1,0 +1,170 @@
+"""The explicit integrator: holds the state arrays and drives the compiled step loop.
+
+State (all float64, SI): ``u`` (n_nodes, 2) displacement u_n (m), ``v`` (n_nodes, 2) v_{n+1/2}
+after a call (m/s), ``vn`` the previous half-step velocity, ``clock`` = [t, dt, dt_prev, step],
+``acc`` the work accumulators (see :mod:`detachwave.kernels.step`), contact ``status``/``f_n``/``f_t``
+per candidate node. :meth:`Explicit.state_arrays` lists them for checkpoints.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from detachwave.kernels import step as K
+from detachwave.kernels.surface import energy_sums
+from detachwave.model import Model
+
+
+@dataclass(frozen=True)
+class Prescribed:
+    """Prescribed displacements ``u[node, dof] = scale * amplitude(kind, t0, t1, t)``.
+
+    kind 0 smooth step t0 -> t1, 1 raised-cosine pulse on [t0, t1], 2 constant (held at scale).
+    """
+
+    node: np.ndarray
+    dof: np.ndarray
+    scale: np.ndarray
+    kind: np.ndarray
+    t0: np.ndarray
+    t1: np.ndarray
+
+    @staticmethod
+    def empty() -> "Prescribed":
+        z = np.zeros(0)
+        return Prescribed(z.astype(np.int64), z.astype(np.int64), z, z.astype(np.int64), z, z)
+
+    @staticmethod
+    def of(nodes, dof: int, scale: float, kind: int = 2, t0: float = 0.0, t1: float = 1.0) -> "Prescribed":
+        nodes = np.asarray(nodes, dtype=np.int64)
+        n = nodes.size
+        return Prescribed(nodes, np.full(n, dof, np.int64), np.full(n, float(scale)), np.full(n, kind, np.int64),
+                          np.full(n, float(t0)), np.full(n, float(t1)))
+
+    def __add__(self, other: "Prescribed") -> "Prescribed":
+        return Prescribed(*(np.concatenate([getattr(self, f), getattr(other, f)])
+                            for f in ("node", "dof", "scale", "kind", "t0", "t1")))
+
+
+@dataclass
+class ContactSpec:
+    """Rigid plane y = 0 under ``nodes`` (candidate node ids, sorted along the surface)."""
+
+    nodes: np.ndarray
+    static_friction: float = 0.0
+    kinetic_friction: float = 0.0
+    friction_decay: float = 0.0
+    penalty_stiffness: float = 0.0          # Pa/m; > 0 selects penalty enforcement
+    sliding_velocity: float = 0.0
+    slide_start: float = 0.0
+    ramp_time: float = 1e-4
+    tributary: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class Explicit:
+    """Central-difference integrator of one model with its constraints."""
+
+    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd")
+
+    def __init__(self, model: Model, dt: float, prescribed: Prescribed | None = None,
+                 contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
+                 damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None):
+        self.model = model
+        import numba
+        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
+        mesh = model.mesh
+        nn, ne = mesh.n_nodes, mesh.n_elements
+        self.u = np.zeros((nn, 2))
+        self.v = np.zeros((nn, 2))
+        self.vn = np.zeros((nn, 2))
+        self.f_ext = np.zeros((nn, 2))
+        self.f_int = np.zeros((nn, 2))
+        self.fe = np.zeros((ne, 4, 2))
+        self.J_el = np.ones(ne)
+        self.e_strain = np.zeros(ne)
+        self.e_hg = np.zeros(ne)
+        self.e_vd = np.zeros(ne)
+        self.clock = np.array([0.0, dt, dt, 0.0])
+        self.acc = np.zeros(K.N_ACC)
+        self.prescribed = prescribed or Prescribed.empty()
+        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
+        nc = self.contact.nodes.size
+        self.status = np.zeros(nc, np.int64)
+        self.f_n = np.zeros(nc)
+        self.f_t = np.zeros(nc)
+        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
+        self.par = self._parameters(bulk_viscosity, damping, damping_until)
+
+    def _parameters(self, bulk_viscosity, damping, damping_until) -> np.ndarray:
+        mat, c = self.model.material, self.contact
+        par = np.zeros(K.N_PAR)
+        par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
+        par[K.P_CD] = mat.wave_speeds().longitudinal
+        par[K.P_B1], par[K.P_B2] = bulk_viscosity
+        par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
+        par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
+        par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
+        par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
+        return par
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def time(self) -> float:
+        return float(self.clock[0])
+
+    @property
+    def dt(self) -> float:
+        return float(self.clock[1])
+
+    @property
+    def steps(self) -> int:
+        return int(self.clock[3])
+
+    def set_time_step(self, dt: float) -> None:
+        self.clock[1] = dt
+
+    def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
+        """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
+        inverted in step -(r + 1) of this call)."""
+        m, mesh, p = self.model, self.model.mesh, self.prescribed
+        return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, self.f_ext,
+                         self.f_int, m.mass, mesh.elements, m.B, m.area, m.gamma, m.k_hg, m.length,
+                         self.fe, self.J_el, self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
+                         p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
+                         self.status, self.f_n, self.f_t, self.par, self.acc)
+
+    # ------------------------------------------------------------------ energies
+    def energies(self) -> dict[str, float]:
+        """Energies (J/m) at the start of the last step, t_n = time - dt_prev (Abaqus names)."""
+        # kinetic energy 0.5 m v_{n-1/2} . v_{n+1/2}: the form central differences conserve exactly
+        # for linear systems (the average-velocity square differs by (a dt)^2 / 4)
+        ke, es, ae, vd = energy_sums(self.model.mass, self.v, self.vn, self.e_strain, self.e_hg, self.e_vd)
+        ie = es + ae
+        vd += float(self.acc[K.A_VD_DAMP])
+        # works up to t_n: without the halves booked over the step ahead
+        fd = float(self.acc[K.A_FD] - self.acc[K.A_FD_AHEAD])
+        wk = float(self.acc[K.A_WK] - self.acc[K.A_WK_AHEAD])
+        return {"ALLKE": ke, "ALLIE": ie, "ALLAE": ae, "ALLVD": vd, "ALLFD": fd, "ALLWK": wk,
+                "ETOTAL": ke + ie + vd + fd - wk}
+
+    def energy_time(self) -> float:
+        return float(self.clock[0] - self.clock[2])
+
+    def current_stable_step(self, b1: float) -> float:
+        """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1)."""
+        x = self.model.mesh.nodes + self.u
+        xe = x[self.model.mesh.elements]
+        area = 0.5 * np.sum(xe[..., 0] * np.roll(xe[..., 1], -1, axis=1)
+                            - np.roll(xe[..., 0], -1, axis=1) * xe[..., 1], axis=1)
+        diag = np.maximum(np.linalg.norm(xe[:, 2] - xe[:, 0], axis=1), np.linalg.norm(xe[:, 3] - xe[:, 1], axis=1))
+        length = np.min(area / diag)
+        return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.STATE}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        for name in self.STATE:
+            getattr(self, name)[...] = arrays[name]

@@ -1,0 +1,162 @@
+r"""Compiled plane-strain Q4 kernels: one-point (reduced) integration, total Lagrangian,
+compressible Neo-Hookean, Flanagan-Belytschko stiffness hourglass control, bulk viscosity.
+
+Local node numbering (counter-clockwise)::
+
+    3 ---- 2
+    |  e   |        B[e, J, A] = dN_A/dX_J at the centroid (1/m), A0[e] the reference area (m^2)
+    0 ---- 1        gamma[e, A] = h_A - (h . X_J) B[e, J, A],  h = (1, -1, 1, -1)
+
+Forces are per unit depth (N/m). Two assemblies give bit-identical nodal forces: a serial scatter
+(one thread, fastest here) and a parallel element pass + race-free node gather (several threads);
+both add a node's element contributions in ascending element order. The NumPy twins live in
+:mod:`detachwave.kernels.reference`.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def inv_cbrt(J):
+    """J^(-1/3): Newton on y^-3 = J from a series guess when |J - 1| < 0.25 (3 steps reach
+    round-off), the library cbrt elsewhere (libm cbrt costs ~30 ns here)."""
+    d = J - 1.0
+    if abs(d) < 0.25:
+        y = 1.0 - d * (1.0 / 3.0) + d * d * (2.0 / 9.0)
+        for _ in range(3):
+            y = y * (4.0 - J * y * y * y) * (1.0 / 3.0)
+        return y
+    return 1.0 / np.cbrt(J)
+
+
+@njit(cache=True, inline="always")
+def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2):
+    """Internal forces of element e (scalar-in, scalar-out, inlined).
+
+    Returns
+    -------
+    tuple of 12 floats: f0x, f0y, f1x, f1y, f2x, f2y, f3x, f3y (N/m), det F, strain energy (J/m),
+    hourglass energy (J/m), viscous power (W/m). Forces are zero when det F <= 0 (or NaN).
+    """
+    F11 = F12 = F21 = F22 = 0.0
+    L11 = L12 = L21 = L22 = 0.0
+    q1 = q2 = 0.0
+    for a in range(4):
+        n = conn[e, a]
+        x1 = X[n, 0] + u[n, 0]
+        x2 = X[n, 1] + u[n, 1]
+        bx = B[e, 0, a]
+        by = B[e, 1, a]
+        F11 += x1 * bx
+        F12 += x1 * by
+        F21 += x2 * bx
+        F22 += x2 * by
+        L11 += v[n, 0] * bx
+        L12 += v[n, 0] * by
+        L21 += v[n, 1] * bx
+        L22 += v[n, 1] * by
+        g = gamma[e, a]
+        q1 += g * x1
+        q2 += g * x2
+    J = F11 * F22 - F12 * F21
+    if not J > 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, J, 0.0, 0.0, 0.0
+    c = inv_cbrt(J)
+    jm23 = c * c
+    b11 = F11 * F11 + F12 * F12
+    b22 = F21 * F21 + F22 * F22
+    b12 = F11 * F21 + F12 * F22
+    trb3 = (b11 + b22 + 1.0) * (1.0 / 3.0)
+    # bulk viscosity (Cauchy): sigma_v = rho L (b1 cd - b2^2 L min(0, tr D)) tr D
+    trD = (L11 * F22 - L12 * F21 - L21 * F12 + L22 * F11) / J
+    Lc = Le[e]
+    sig_v = rho * Lc * (b1 * cd - b2 * b2 * Lc * min(0.0, trD)) * trD
+    p = K * J * (J - 1.0) + J * sig_v
+    t11 = mu * jm23 * (b11 - trb3) + p
+    t22 = mu * jm23 * (b22 - trb3) + p
+    t12 = mu * jm23 * b12
+    iJ = A0[e] / J
+    P11 = (t11 * F22 - t12 * F12) * iJ          # A0 * P = A0 * tau F^-T
+    P12 = (t12 * F11 - t11 * F21) * iJ
+    P21 = (t12 * F22 - t22 * F12) * iJ
+    P22 = (t22 * F11 - t12 * F21) * iJ
+    kh = k_hg[e]
+    g0, g1, g2, g3 = kh * gamma[e, 0], kh * gamma[e, 1], kh * gamma[e, 2], kh * gamma[e, 3]
+    psi = A0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    return (P11 * B[e, 0, 0] + P12 * B[e, 1, 0] + g0 * q1, P21 * B[e, 0, 0] + P22 * B[e, 1, 0] + g0 * q2,
+            P11 * B[e, 0, 1] + P12 * B[e, 1, 1] + g1 * q1, P21 * B[e, 0, 1] + P22 * B[e, 1, 1] + g1 * q2,
+            P11 * B[e, 0, 2] + P12 * B[e, 1, 2] + g2 * q1, P21 * B[e, 0, 2] + P22 * B[e, 1, 2] + g2 * q2,
+            P11 * B[e, 0, 3] + P12 * B[e, 1, 3] + g3 * q1, P21 * B[e, 0, 3] + P22 * B[e, 1, 3] + g3 * q2,
+            J, psi, 0.5 * kh * (q1 * q1 + q2 * q2), sig_v * trD * J * A0[e])
+
+
+@njit(cache=True, parallel=True)
+def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt, with_energy,
+                   fe, J_el, e_strain, e_hg, e_vd):
+    """Parallel element pass.
+
+    Parameters
+    ----------
+    X, u, v : (n_nodes, 2) float64
+        Reference positions (m), displacements u_n (m), velocities v_{n-1/2} (m/s).
+    conn : (n_el, 4) int64; B : (n_el, 2, 4); A0, k_hg, Le : (n_el,); gamma : (n_el, 4)
+        Connectivity, centroid gradients (1/m), areas (m^2), hourglass stiffness (N/m^2),
+        characteristic lengths (m), hourglass base vectors (1).
+    mu, K, rho, cd, b1, b2, dt : float
+        Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), step (s).
+
+    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``J_el`` (n_el,) det F, and when
+    ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m); accumulates ``e_vd`` += viscous work (J/m).
+    """
+    for e in prange(conn.shape[0]):
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
+        fe[e, 0, 0], fe[e, 0, 1], fe[e, 1, 0], fe[e, 1, 1] = r[0], r[1], r[2], r[3]
+        fe[e, 2, 0], fe[e, 2, 1], fe[e, 3, 0], fe[e, 3, 1] = r[4], r[5], r[6], r[7]
+        J_el[e] = r[8]
+        e_vd[e] += r[11] * dt
+        if with_energy:
+            e_strain[e] = r[9]
+            e_hg[e] = r[10]
+
+
+@njit(cache=True)
+def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt, with_energy,
+                           f_int, J_el, e_strain, e_hg, e_vd):
+    """Serial twin of :func:`element_forces` + :func:`gather`: scatters straight into ``f_int``
+    (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the gather)."""
+    f_int[:] = 0.0
+    for e in range(conn.shape[0]):
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
+        n0, n1, n2, n3 = conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3]
+        f_int[n0, 0] += r[0]
+        f_int[n0, 1] += r[1]
+        f_int[n1, 0] += r[2]
+        f_int[n1, 1] += r[3]
+        f_int[n2, 0] += r[4]
+        f_int[n2, 1] += r[5]
+        f_int[n3, 0] += r[6]
+        f_int[n3, 1] += r[7]
+        J_el[e] = r[8]
+        e_vd[e] += r[11] * dt
+        if with_energy:
+            e_strain[e] = r[9]
+            e_hg[e] = r[10]
+
+
+@njit(cache=True, parallel=True)
+def gather(fe, node_ptr, node_slot, f_int):
+    """Race-free assembly: node n sums the slots ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (flat
+    indices e * n_per + a into ``fe``) in ascending element order.
+
+    Fills ``f_int`` (n_nodes, dim), N/m.
+    """
+    flat = fe.reshape(-1, fe.shape[2])
+    dim = fe.shape[2]
+    for n in prange(f_int.shape[0]):
+        for d in range(dim):
+            s = 0.0
+            for k in range(node_ptr[n], node_ptr[n + 1]):
+                s += flat[node_slot[k], d]
+            f_int[n, d] = s

@@ -1,0 +1,213 @@
+r"""Compiled central-difference time stepping with lumped mass (plane strain Q4).
+
+One step, n -> n+1, is made of named sub-steps::
+
+    forces      f_int(u_n, v_{n-1/2})                       element_forces + gather
+    predictor   v* = v_{n-1/2} + dt_avg (f_ext - f_int)/m   (mass damping alpha in step I)
+    constraints prescribed displacements, then the contact correction on candidate nodes
+    update      u_{n+1} = u_n + dt v_{n+1/2}
+
+Energies use v_n = (v_{n-1/2} + v_{n+1/2}) / 2 and the work of each constraint force f_n over
+(du_{n-1/2} + du_{n+1/2}) / 2, which closes the discrete balance to O(dt^2).
+
+Scalar parameters travel in ``par`` (float64 array, indices ``P_*`` below) and accumulators in
+``acc`` (indices ``A_*``), so the kernels stay pure functions of arrays and scalars.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from detachwave.kernels.q4 import element_forces, element_forces_scatter, gather
+
+# --- par indices ---
+P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
+P_MU_S, P_MU_K, P_DECAY = 6, 7, 8
+P_V, P_T_SLIDE, P_RAMP = 9, 10, 11
+P_ALPHA, P_T_ALPHA_END = 12, 13
+P_PENALTY = 14                  # 0 = kinematic, 1 = penalty
+N_PAR = 15
+# --- acc indices ---
+A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
+A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
+N_ACC = 9
+
+
+@njit(cache=True)
+def smooth_step(s):
+    """Abaqus smooth step: 0 for s <= 0, 1 for s >= 1, s^3 (10 - 15 s + 6 s^2) between."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+@njit(cache=True)
+def amplitude(kind, t0, t1, t):
+    """kind 0: smooth step from t0 to t1; kind 1: raised-cosine pulse on [t0, t1]; 2: constant 1."""
+    if kind == 0:
+        return smooth_step((t - t0) / (t1 - t0))
+    if kind == 1:
+        if t <= t0 or t >= t1:
+            return 0.0
+        return 0.5 * (1.0 - np.cos(2.0 * np.pi * (t - t0) / (t1 - t0)))
+    return 1.0
+
+
+@njit(cache=True)
+def substrate_velocity(par, t):
+    return par[P_V] * smooth_step((t - par[P_T_SLIDE]) / par[P_RAMP])
+
+
+@njit(cache=True)
+def _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha):
+    """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed."""
+    c0 = 1.0 - 0.5 * alpha * dt_avg
+    c1 = 1.0 / (1.0 + 0.5 * alpha * dt_avg)
+    for i in range(v.shape[0]):
+        inv_m = dt_avg / mass[i]
+        for d in range(v.shape[1]):
+            w = (c0 * v[i, d] + inv_m * (f_ext[i, d] - f_int[i, d])) * c1
+            if abs(w) < 1e-200:
+                w = 0.0
+            vn[i, d] = w
+
+
+@njit(cache=True)
+def _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t_next, dt, dt_prev, dt_avg, acc):
+    """Prescribed displacement u[pn, pd] = pscale * amplitude(t_next); books the reaction's work."""
+    for k in range(pn.shape[0]):
+        i, d = pn[k], pd[k]
+        target = pscale[k] * amplitude(pkind[k], pt0[k], pt1[k], t_next)
+        w = (target - u[i, d]) / dt
+        reaction = mass[i] * (w - vn[i, d]) / dt_avg
+        vn[i, d] = w
+        acc[A_WK] += reaction * 0.5 * (dt_prev * v[i, d] + dt * w)
+        acc[A_WK_AHEAD] += reaction * 0.5 * dt * w
+
+
+@njit(cache=True)
+def _contact(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_avg, status, f_n, f_t, acc):
+    """Contact correction against the rigid plane y = 0 moving at vs along x.
+
+    Kinematic (par[P_PENALTY] == 0): a candidate whose predicted position penetrates gets the
+    normal force that puts it on the plane; if the force needed to keep it moving with the plane
+    is <= mu_s N it sticks, else it slips with mu N against the trial slip velocity, mu from the
+    exponential-decay law (mu = mu_k when decay = 0). Penalty: N = k_pen * penetration at u_n.
+    Fills ``status`` (0 open, 1 stick, 2 slip), ``f_n``, ``f_t`` (N/m, on the elastomer) and books
+    the substrate's work (acc[A_WK]) and the frictional dissipation (acc[A_FD]).
+    """
+    mu_s, mu_k, decay = par[P_MU_S], par[P_MU_K], par[P_DECAY]
+    penalty = par[P_PENALTY] > 0.5
+    fn_sum = 0.0
+    ft_sum = 0.0
+    for k in range(cand.shape[0]):
+        i = cand[k]
+        m = mass[i]
+        y_now = X[i, 1] + u[i, 1]
+        y_pred = y_now + dt * vn[i, 1]
+        fn = 0.0
+        if penalty:
+            if y_now < 0.0:
+                fn = -k_pen[k] * y_now
+                vn[i, 1] += fn * dt_avg / m
+        elif y_pred < 0.0:
+            dv = -y_pred / dt
+            vn[i, 1] += dv
+            fn = m * dv / dt_avg
+        if fn <= 0.0:
+            status[k] = 0
+            f_n[k] = 0.0
+            f_t[k] = 0.0
+            continue
+        w = vn[i, 0] - vs
+        ft = -m * w / dt_avg
+        if abs(ft) <= mu_s * fn:
+            vn[i, 0] = vs
+            status[k] = 1
+        else:
+            mu = mu_k + (mu_s - mu_k) * np.exp(-decay * abs(w))
+            ft = -np.sign(w) * mu * fn
+            vn[i, 0] += ft * dt_avg / m
+            status[k] = 2
+        f_n[k] = fn
+        f_t[k] = ft
+        fn_sum += fn
+        ft_sum += ft
+        slip = 0.5 * (dt_prev * (v[i, 0] - vs_prev) + dt * (vn[i, 0] - vs))
+        acc[A_FD] -= ft * slip
+        acc[A_FD_AHEAD] -= ft * 0.5 * dt * (vn[i, 0] - vs)
+        acc[A_WK] += ft * 0.5 * (dt_prev * vs_prev + dt * vs) + fn * 0.5 * (dt_prev * v[i, 1] + dt * vn[i, 1])
+        acc[A_WK_AHEAD] += 0.5 * dt * (ft * vs + fn * vn[i, 1])
+    acc[A_FN] = fn_sum
+    acc[A_FT] = ft_sum
+
+
+@njit(cache=True)
+def _update(u, v, vn, dt):
+    """u += dt vn, then swap v <-> vn so that v holds v_{n+1/2} and vn keeps v_{n-1/2}."""
+    for i in range(u.shape[0]):
+        for d in range(u.shape[1]):
+            w = vn[i, d]
+            u[i, d] += dt * w
+            vn[i, d] = v[i, d]
+            v[i, d] = w
+
+
+@njit(cache=True)
+def _damping_work(mass, v, vn, alpha, dt_avg):
+    s = 0.0
+    for i in range(v.shape[0]):
+        for d in range(v.shape[1]):
+            w = 0.5 * (v[i, d] + vn[i, d])
+            s += mass[i] * w * w
+    return alpha * s * dt_avg
+
+
+@njit(cache=True)
+def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
+            conn, B, A0, gamma, k_hg, Le, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
+            pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc):
+    """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken.
+
+    ``serial`` selects the one-thread scatter assembly (else parallel elements + node gather; the
+    two give bit-identical forces).
+    ``clock`` = [t, dt, dt_prev, step]. On return ``v`` holds v_{n+1/2} of the last step and ``vn``
+    v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg hold the
+    energies at the start of the last step. Stops early when an element inverts (J <= 0 or NaN).
+    """
+    taken = 0
+    mu, K, rho, cd, b1, b2 = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
+    while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
+        t, dt, dt_prev = clock[0], clock[1], clock[2]
+        dt_avg = 0.5 * (dt + dt_prev)
+        last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
+        if serial:
+            element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt_avg,
+                                   last, f_int, J_el, e_strain, e_hg, e_vd)
+        else:
+            element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt_avg,
+                           last, fe, J_el, e_strain, e_hg, e_vd)
+            gather(fe, node_ptr, node_slot, f_int)
+        if not np.min(J_el) > 0.0:
+            return -1 - taken
+        acc[A_WK_AHEAD] = 0.0
+        acc[A_FD_AHEAD] = 0.0
+        alpha = par[P_ALPHA] if t < par[P_T_ALPHA_END] else 0.0
+        _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha)
+        if alpha > 0.0:
+            acc[A_VD_DAMP] += _damping_work(mass, v, vn, alpha, dt_avg)
+        _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t + dt, dt, dt_prev, dt_avg, acc)
+        vs = substrate_velocity(par, t + 0.5 * dt)
+        if cand.shape[0] > 0:
+            _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
+                     status, f_n, f_t, acc)
+        acc[A_SUB_X] += vs * dt
+        acc[A_SUB_V] = vs
+        _update(u, v, vn, dt)
+        clock[0] = t + dt
+        clock[2] = dt
+        clock[3] += 1
+        taken += 1
+    return taken

@@ -1,0 +1,45 @@
+"""What one frame records, sampled from the integrator's state (lab frame, SI units)."""
+from __future__ import annotations
+
+import numpy as np
+
+from detachwave.kernels import step as K
+from detachwave.kernels.surface import sample_surface
+
+
+def has_detachment(in_contact: np.ndarray, min_nodes: int = 2) -> bool:
+    """True when an open run of >= min_nodes nodes lies between two contact nodes."""
+    idx = np.flatnonzero(in_contact)
+    if idx.size < 2:
+        return False
+    gaps = np.diff(idx) - 1            # open nodes between consecutive contact nodes
+    return bool(np.any(gaps >= min_nodes))
+
+
+class FrameSampler:
+    """Fills one frame's record from a :class:`~detachwave.run.setup.Setup` (buffers reused)."""
+
+    def __init__(self, setup):
+        self.setup = setup
+        self.tracked_k = int(np.flatnonzero(setup.bottom == setup.tracked)[0])
+        self.contact = np.zeros(setup.grid.size)
+        self.gap = np.zeros(setup.grid.size)
+        self.min_dx = np.inf
+        self.fold_at = -1
+
+    def __call__(self) -> dict:
+        s, ig = self.setup, self.setup.integrator
+        length, scratch, self.min_dx, self.fold_at = sample_surface(
+            s.mesh.nodes, ig.u, ig.status, s.bottom, s.grid, self.contact, self.gap)
+        scalars = ig.energies()
+        scalars.update(
+            contact_length=length,
+            normal_force=float(ig.acc[K.A_FN]),
+            tangential_force=float(ig.acc[K.A_FT]),
+            substrate_displacement=float(ig.acc[K.A_SUB_X]),
+            tracked_ux=float(ig.u[s.tracked, 0]),
+            tracked_uy=float(ig.u[s.tracked, 1]),
+            tracked_status=float(ig.status[self.tracked_k]),
+            scratch_contact=scratch,
+        )
+        return scalars

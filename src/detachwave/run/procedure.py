@@ -1,0 +1,234 @@
+"""Run the two-step procedure (indentation + hold, then sliding) and record it.
+
+The run loop asks one question each frame (:func:`stop_reason`) and records which condition
+stopped it in the ``termination`` attribute of result.nc.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import time as _time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+import detachwave
+from detachwave.config.load import to_toml
+from detachwave.config.schema import Config
+from detachwave.errors import SimulationUnstable, UserInputError
+from detachwave.run import checkpoint
+from detachwave.run.frames import FrameSampler, has_detachment
+from detachwave.run.recorder import Recorder, open_result
+from detachwave.run.setup import Setup, build
+
+RESULT = "result.nc"
+
+
+def git_hash() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).parent, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(setup: Setup) -> dict:
+    c, mat = setup.config, setup.model.material
+    ws = mat.wave_speeds()
+    return dict(
+        shear_wave_speed=ws.shear, longitudinal_wave_speed=ws.longitudinal, rayleigh_wave_speed=ws.rayleigh,
+        youngs_modulus=mat.youngs_modulus, poisson_ratio=mat.poisson_ratio,
+        bulk_to_shear_ratio=mat.bulk_to_shear_ratio, density=mat.density,
+        compressibility_input=next(k for k in ("poisson_ratio", "bulk_to_shear_ratio", "d1")
+                                   if getattr(c.material, k) is not None),
+        sliding_velocity=c.loading.sliding_velocity, dimension=2, element="CPE4R-like Q4 (one point, FB hourglass)",
+        time_step=setup.integrator.dt, stable_time_step=setup.stable_step,
+        penalty_time_step=setup.penalty_step if np.isfinite(setup.penalty_step) else -1.0,
+        n_elements=setup.mesh.n_elements, n_nodes=setup.mesh.n_nodes,
+        min_jacobian_ratio=setup.quality["min_jacobian_ratio"], max_aspect_ratio=setup.quality["max_aspect_ratio"],
+        indentation_end_time=setup.schedule.indentation_end, sliding_start_time=setup.schedule.slide_start,
+        contact_enforcement=c.contact.enforcement, static_friction=c.contact.static_friction,
+        kinetic_friction=c.contact.kinetic_friction, friction_decay=c.contact.friction_decay,
+        detachwave_version=detachwave.__version__, git_hash=git_hash(), config=to_toml(c),
+        wall_time=0.0, termination="running",
+    )
+
+
+def prepare_folder(out_dir: Path, overwrite: bool, resume: bool) -> None:
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()) and not (overwrite or resume):
+        raise UserInputError(f"output folder '{out_dir}' exists and is not empty; choose another folder, "
+                             "pass --overwrite to replace it, or --resume to continue its run")
+    if out_dir.exists() and overwrite:
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+
+class Run:
+    """One run: a setup, its recorder, the frame schedule and the bookkeeping of snapshots."""
+
+    def __init__(self, setup: Setup, out_dir: Path, resume: bool = False):
+        self.setup, self.out_dir = setup, Path(out_dir)
+        self.sample = FrameSampler(setup)
+        self.frame_index = 0
+        self.snapshots: dict[str, tuple[float, np.ndarray]] = {}
+        self.recent = deque(maxlen=6)        # (time, f_n) of the last frames: "before the first wave"
+        self.e_scale = 0.0
+        self.wall = 0.0
+        self.resumed = False
+        path = self.out_dir / RESULT
+        state = checkpoint.load(self.out_dir) if resume else None
+        if resume and state is None and path.exists():
+            raise UserInputError(f"--resume: no checkpoint in '{self.out_dir}'; rerun without --resume "
+                                 "(with --overwrite to replace it)")
+        if state is not None:
+            checkpoint.check_config(self.out_dir, setup.config)
+            setup.integrator.load_state(state["integrator"])
+            self.frame_index = state["frame_index"]
+            self.snapshots = state["snapshots"]
+            self.e_scale, self.wall = state["e_scale"], state["wall"]
+            self.recorder = Recorder(path, setup.grid, {}, setup.config.output.flush_frames,
+                                     resume_frames=state["n_frames"])
+            self.resumed = True
+        else:
+            (self.out_dir / "config.toml").write_text(to_toml(setup.config))
+            self.recorder = Recorder(path, setup.grid, provenance(setup), setup.config.output.flush_frames)
+
+    def next_frame_time(self) -> float:
+        return self.frame_index * self.setup.config.output.frame_interval
+
+    def record(self) -> None:
+        scalars = self.sample()
+        self.recorder.append(self.setup.integrator.time, scalars, self.sample.contact, self.sample.gap)
+        self.e_scale = max(self.e_scale, abs(scalars["ALLWK"]), scalars["ALLKE"] + scalars["ALLIE"])
+        self._snapshots()
+        self.last = scalars
+
+    def _snapshots(self) -> None:
+        ig, sched = self.setup.integrator, self.setup.schedule
+        t = ig.time
+        if t < sched.slide_start - 10 * self.setup.config.output.frame_interval or \
+                "before_first_wave" in self.snapshots:
+            return
+        self.recent.append((t, ig.f_n.copy()))
+        if "end_of_indentation" not in self.snapshots and t >= sched.slide_start:
+            self.snapshots["end_of_indentation"] = (t, ig.f_n.copy())
+        if t > sched.slide_start and has_detachment(ig.status > 0):
+            self.snapshots["before_first_wave"] = self.recent[0]
+
+    def stop_reason(self) -> str | None:
+        """None while the run should go on; else why it stops ('completed' or an instability)."""
+        ig, setup = self.setup.integrator, self.setup
+        s = self.last
+        if not np.isfinite(s["ETOTAL"]):
+            return "unstable: NaN in the state"
+        drift = abs(s["ETOTAL"])
+        if self.e_scale > 0 and drift > setup.config.solver.energy_error_limit * self.e_scale:
+            return (f"unstable: energy balance broken (|ETOTAL| = {drift:.3g} J/m against "
+                    f"max(ALLWK, ALLKE + ALLIE) = {self.e_scale:.3g} J/m)")
+        if self.sample.min_dx <= 0:
+            node = setup.bottom[self.sample.fold_at]
+            x_fold = setup.mesh.nodes[node, 0] + ig.u[node, 0]
+            return (f"unstable: the lower surface folds onto itself near x = {x_fold * 1e3:.2f} mm (the free "
+                    "corner curls under; this model has no self-contact): lower the indentation or the friction")
+        if ig.time >= setup.schedule.end * (1 - 1e-12):
+            return "completed"
+        return None
+
+    def inversion_message(self) -> str:
+        ig, mesh = self.setup.integrator, self.setup.mesh
+        e = int(np.argmin(np.where(np.isfinite(ig.J_el), ig.J_el, -np.inf)))
+        xc = (mesh.nodes + ig.u)[mesh.elements[e]].mean(axis=0)
+        near_bottom = np.isin(mesh.elements[e], self.setup.bottom).any()
+        cause = ("a surface element at the contact: likely the loading (indentation, friction or sliding speed) "
+                 "is too severe for this mesh" if near_bottom else
+                 "likely the time step (lower solver.safety_factor) or a too coarse mesh")
+        return (f"unstable: element {e} inverted (det F = {ig.J_el[e]:.3g}) at t = {ig.time * 1e3:.4f} ms, "
+                f"position ({xc[0] * 1e3:.2f}, {xc[1] * 1e3:.2f}) mm; {cause}")
+
+    def finish(self, termination: str) -> None:
+        node_x0 = self.setup.mesh.nodes[self.setup.bottom, 0]
+        self.recorder.write_node_forces(node_x0, self.snapshots)
+        ig = self.setup.integrator
+        self.recorder.set_attrs(wall_time=self.wall, termination=termination, n_steps=ig.steps,
+                                first_wave_detected=int("before_first_wave" in self.snapshots))
+        self.recorder.close()
+
+
+def run_loop(run: Run, progress=None) -> str:
+    """Advance frame by frame until stop_reason() says so. Returns the termination string."""
+    setup, ig = run.setup, run.setup.integrator
+    interval = setup.config.output.checkpoint_interval
+    last_ckpt = _time.perf_counter()
+    start = _time.perf_counter() - run.wall
+    if not run.resumed:
+        run.record()
+        run.frame_index = 1
+    while True:
+        n = ig.advance_to(run.next_frame_time())
+        run.wall = _time.perf_counter() - start
+        if n < 0:
+            return run.inversion_message()
+        run.record()
+        run.frame_index += 1
+        reason = run.stop_reason()
+        if reason:
+            return reason
+        if progress is not None:
+            progress(ig.time, setup.schedule.end, ig.steps, run.wall)
+        if interval > 0 and _time.perf_counter() - last_ckpt > interval:
+            run.recorder.flush()
+            checkpoint.save(run)
+            last_ckpt = _time.perf_counter()
+
+
+def set_threads(threads: int) -> int:
+    """numba threads for the run: 0 = automatic = 1 (the fastest measured on 2 vCPUs, see
+    benchmarks/bench_q4.py); never more than numba's pool."""
+    import numba
+
+    n = 1 if threads == 0 else min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    numba.set_num_threads(n)
+    return n
+
+
+def simulate(config: Config, out_dir, progress: bool = True, resume: bool = False,
+             overwrite: bool = False, analyze: bool = True) -> xr.Dataset:
+    """Run ``config`` into the run folder ``out_dir`` and return result.nc as a Dataset.
+
+    Raises :class:`SimulationUnstable` (after keeping the frames written so far) when the run goes
+    unstable; Ctrl-C closes the file cleanly (termination 'interrupted') and re-raises.
+    """
+    if isinstance(config, (str, Path)):
+        config = detachwave.load_config(config)
+    out_dir = Path(out_dir)
+    prepare_folder(out_dir, overwrite, resume)
+    set_threads(config.solver.threads)
+    setup = build(config)
+    run = Run(setup, out_dir, resume=resume)
+    from detachwave.run.progress import progress_reporter
+    termination = "interrupted"
+    try:
+        with progress_reporter(progress, setup) as report:
+            termination = run_loop(run, report)
+    finally:
+        run.finish(termination)
+    if termination != "completed":
+        raise SimulationUnstable(f"{termination}. The {run.recorder.n_frames} frames recorded before it are kept in "
+                                 f"{out_dir / RESULT}")
+    checkpoint.remove(out_dir)
+    ds = open_result(out_dir / RESULT)
+    if analyze:
+        _analyze(ds, out_dir)
+    return ds
+
+
+def _analyze(ds: xr.Dataset, out_dir: Path) -> None:
+    try:
+        from detachwave.analysis import analyze as _an, write_outputs
+    except ImportError:
+        return
+    write_outputs(_an(ds), ds, out_dir)

@@ -1,0 +1,113 @@
+"""From a resolved config to a ready integrator: mesh, model, time step, the two-step procedure's
+boundary conditions (indentation of the anchored top, then the sliding substrate)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from detachwave.config.schema import Config
+from detachwave.errors import UserInputError
+from detachwave.integrate.explicit import ContactSpec, Explicit, Prescribed
+from detachwave.material import NeoHookean
+from detachwave.mesh import generate
+from detachwave.mesh.mesh import Mesh
+from detachwave.model import Model, build_model
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Times of the procedure (s)."""
+
+    indentation_end: float
+    slide_start: float
+    end: float
+
+
+@dataclass
+class Setup:
+    config: Config
+    mesh: Mesh
+    model: Model
+    integrator: Explicit
+    schedule: Schedule
+    bottom: np.ndarray          # bottom node ids, sorted by reference x
+    tracked: int                # bottom node that starts at the contact centre
+    grid: np.ndarray            # kymograph x grid (m)
+    stable_step: float          # s, elastic stable step (with bulk viscosity), before safety
+    penalty_step: float         # s, stable step of the penalty springs (inf for kinematic)
+    quality: dict
+
+
+def material_of(config: Config) -> NeoHookean:
+    m = config.material
+    return NeoHookean.from_inputs(m.youngs_modulus, m.density, poisson_ratio=m.poisson_ratio,
+                                  bulk_to_shear_ratio=m.bulk_to_shear_ratio, d1=m.d1)
+
+
+def schedule_of(config: Config) -> Schedule:
+    ld = config.loading
+    slide_start = ld.indentation_time + ld.hold_time
+    end = slide_start + (ld.ramp_time + ld.sliding_time if ld.sliding_velocity != 0 else 0.0)
+    return Schedule(ld.indentation_time, slide_start, end)
+
+
+def tributary_lengths(x: np.ndarray) -> np.ndarray:
+    """Half the sum of the neighbouring segment lengths of boundary nodes at positions x (m)."""
+    seg = np.abs(np.diff(x))
+    trib = np.zeros(x.size)
+    trib[:-1] += 0.5 * seg
+    trib[1:] += 0.5 * seg
+    return trib
+
+
+def build(config: Config) -> Setup:
+    """Everything a run needs, validated (bad input -> UserInputError naming the key)."""
+    mesh = generate.from_config(config.geometry)
+    quality = mesh.check()
+    material = material_of(config)
+    model = build_model(mesh, material, config.solver.hourglass_stiffness)
+    sched = schedule_of(config)
+    bottom = mesh.boundary("bottom")
+    top = mesh.boundary("top")
+    ld, ct, sv = config.loading, config.contact, config.solver
+
+    if ld.normal_force > 0:
+        raise UserInputError("loading.normal_force (a target load) is not supported by this version; "
+                             "give loading.indentation_depth instead")
+    presc = (Prescribed.of(top, 0, 0.0) +
+             Prescribed.of(top, 1, -ld.indentation_depth, kind=0, t0=0.0, t1=ld.indentation_time))
+    trib = tributary_lengths(mesh.nodes[bottom, 0])
+    e_star = material.plane_strain_modulus
+    k_pen = 0.0
+    if ct.enforcement == "penalty":
+        k_pen = ct.penalty_stiffness or 10.0 * e_star / config.geometry.element_size_contact
+    contact = ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
+                          ld.sliding_velocity, sched.slide_start, ld.ramp_time, trib)
+
+    stable = model.stable_time_step(sv.bulk_viscosity_linear)
+    penalty_step = np.inf
+    if k_pen > 0:
+        omega_pen = np.sqrt(np.max(k_pen * trib / model.mass[bottom]))
+        penalty_step = 2.0 / np.sqrt((2.0 / stable) ** 2 + omega_pen ** 2)
+    limit = min(stable, penalty_step)
+    dt = sv.safety_factor * limit
+    if sv.time_step > 0:
+        if sv.time_step > limit and not sv.force_time_step:
+            raise UserInputError(f"solver.time_step = {sv.time_step:.4g} s is above the stable step "
+                                 f"{limit:.4g} s of this mesh (element size {config.geometry.element_size_contact} m, "
+                                 "c_p = {:.4g} m/s); use 0 (automatic), a smaller step, or set "
+                                 "solver.force_time_step = true".format(material.wave_speeds().longitudinal))
+        dt = sv.time_step
+    if config.output.frame_interval < dt:
+        raise UserInputError(f"output.frame_interval = {config.output.frame_interval:.3g} s is shorter than the "
+                             f"time step {dt:.3g} s; use a frame interval >= the time step")
+    damping = ld.indentation_damping
+    integrator = Explicit(model, dt, presc, contact,
+                          bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
+                          damping=damping, damping_until=sched.slide_start)
+    half = mesh.nodes[bottom, 0].max()
+    n_half = int(np.floor(half / config.output.kymograph_spacing + 1e-9))
+    grid = config.output.kymograph_spacing * np.arange(-n_half, n_half + 1)
+    tracked = int(bottom[np.argmin(np.abs(mesh.nodes[bottom, 0]))])
+    return Setup(config, mesh, model, integrator, sched, bottom, tracked, grid, stable, penalty_step, quality)
