@@ -12,15 +12,20 @@ class _Section(BaseModel):
 
 
 class Geometry(_Section):
-    kind: Literal["half_disk", "block"] = "half_disk"
+    kind: Literal["half_disk", "hemisphere", "block"] = "half_disk"
     radius: float = Field(0.020, gt=0)
     width: float = Field(0.024, gt=0)
     height: float = Field(0.009, gt=0)
     depth: float = Field(0.0, ge=0)
     element_size_contact: float = Field(1e-4, gt=0)
     element_size_far: float = Field(1e-3, gt=0)
-    fine_zone_width: float = Field(0.020, ge=0)
+    fine_zone_width: float = Field(0.024, ge=0)
     grading: float = Field(1.15, gt=1.0, le=2.0)
+
+    @property
+    def dimension(self) -> int:
+        """2 for half_disk and a block with depth 0, 3 for hemisphere and a block with depth > 0."""
+        return 3 if self.kind == "hemisphere" or (self.kind == "block" and self.depth > 0) else 2
 
     @model_validator(mode="after")
     def _check(self):
@@ -31,7 +36,7 @@ class Geometry(_Section):
         if self.element_size_contact > smallest / 2:
             raise ValueError(f"element_size_contact = {self.element_size_contact} m is larger than half the "
                              f"body (width {self.width} m, height {self.height} m); use a smaller element size")
-        if self.kind == "half_disk":
+        if self.kind in ("half_disk", "hemisphere"):
             if self.height >= self.radius:
                 raise ValueError(f"height = {self.height} m must be below radius = {self.radius} m "
                                  "(the modelled cap is the lower part of the half-disk)")

@@ -79,6 +79,8 @@ class Run:
         self.e_scale = 0.0
         self.wall = 0.0
         self.resumed = False
+        self.fold_time = None          # first time the lower surface overhangs (x not monotone)
+        self.fold_x = np.nan
         path = self.out_dir / RESULT
         state = checkpoint.load(self.out_dir) if resume else None
         if resume and state is None and path.exists():
@@ -129,11 +131,10 @@ class Run:
         if self.e_scale > 0 and drift > setup.config.solver.energy_error_limit * self.e_scale:
             return (f"unstable: energy balance broken (|ETOTAL| = {drift:.3g} J/m against "
                     f"max(ALLWK, ALLKE + ALLIE) = {self.e_scale:.3g} J/m)")
-        if self.sample.min_dx <= 0:
+        if self.sample.min_dx <= 0 and self.fold_time is None:
             node = setup.bottom[self.sample.fold_at]
-            x_fold = setup.mesh.nodes[node, 0] + ig.u[node, 0]
-            return (f"unstable: the lower surface folds onto itself near x = {x_fold * 1e3:.2f} mm (the free "
-                    "corner curls under; this model has no self-contact): lower the indentation or the friction")
+            self.fold_time = ig.time
+            self.fold_x = float(setup.mesh.nodes[node, 0] + ig.u[node, 0])
         if ig.time >= setup.schedule.end * (1 - 1e-12):
             return "completed"
         return None
@@ -154,6 +155,8 @@ class Run:
         self.recorder.write_node_forces(node_x0, self.snapshots)
         ig = self.setup.integrator
         self.recorder.set_attrs(wall_time=self.wall, termination=termination, n_steps=ig.steps,
+                                surface_fold_time=-1.0 if self.fold_time is None else self.fold_time,
+                                surface_fold_x=self.fold_x,
                                 first_wave_detected=int("before_first_wave" in self.snapshots))
         self.recorder.close()
 

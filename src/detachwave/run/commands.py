@@ -1,0 +1,118 @@
+"""CLI commands of the solver: run, demo, config show, bench."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from detachwave.errors import SimulationUnstable, UserInputError
+
+
+def _summary(ds, out_dir: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t0 = ds.attrs["sliding_start_time"]
+    slide = ds.sel(time=slice(t0, None))
+    table = Table(title=f"detachwave run: {out_dir}")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows = [
+        ("elements / steps", f"{ds.attrs['n_elements']} / {ds.attrs.get('n_steps', 0)}"),
+        ("time step", f"{ds.attrs['time_step'] * 1e9:.1f} ns"),
+        ("wall time", f"{ds.attrs['wall_time']:.1f} s"),
+        ("c_R / c_s / c_p", f"{ds.attrs['rayleigh_wave_speed']:.2f} / {ds.attrs['shear_wave_speed']:.2f} / "
+                            f"{ds.attrs['longitudinal_wave_speed']:.2f} m/s"),
+        ("contact length at end of indentation", f"{float(ds.contact_length.sel(time=t0, method='nearest')) * 1e3:.2f} mm"),
+        ("normal force at end of indentation", f"{float(ds.normal_force.sel(time=t0, method='nearest')):.1f} N/m"),
+    ]
+    if slide.sizes["time"] > 1:
+        rows += [("mean normal / tangential force (sliding)",
+                  f"{float(slide.normal_force.mean()):.1f} / {float(slide.tangential_force.mean()):.1f} N/m"),
+                 ("energy balance |ETOTAL| / ALLWK", f"{abs(float(ds.ETOTAL[-1])) / max(float(ds.ALLWK[-1]), 1e-30):.2%}"),
+                 ("hourglass / internal energy (max)", f"{float(ds.ALLAE.max() / max(float(ds.ALLIE.max()), 1e-30)):.2%}")]
+    for r in rows:
+        table.add_row(*r)
+    Console().print(table)
+
+
+def _run(config, out: Path, overwrite: bool, resume: bool, analyze: bool = True):
+    from detachwave.run.procedure import simulate
+
+    try:
+        ds = simulate(config, out, progress=True, overwrite=overwrite, resume=resume, analyze=analyze)
+    except SimulationUnstable as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(3)
+    _summary(ds, out)
+    _print_fronts(out)
+    return ds
+
+
+def _print_fronts(out: Path) -> None:
+    fronts = out / "fronts.csv"
+    if not fronts.exists():
+        return
+    try:
+        from detachwave.analysis.commands import print_fronts_table
+    except ImportError:
+        return
+    print_fronts_table(fronts)
+
+
+def register(app: typer.Typer) -> None:
+    config_app = typer.Typer(help="Show the configuration defaults.", no_args_is_help=True)
+    app.add_typer(config_app, name="config")
+
+    @config_app.command("show")
+    def config_show() -> None:
+        """Print the defaults file: every parameter with its comment and unit."""
+        from detachwave.config.load import defaults_text
+        typer.echo(defaults_text())
+
+    @app.command()
+    def run(config: Path = typer.Argument(..., help="TOML config file (keys: `detachwave config show`)."),
+            out: Path = typer.Option(Path("run"), "-o", "--out", help="Run folder to write."),
+            set_: Optional[List[str]] = typer.Option(None, "--set", help="Override: section.key=value (repeatable)."),
+            overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing run folder."),
+            resume: bool = typer.Option(False, "--resume", help="Continue from the run folder's last checkpoint."),
+            no_analysis: bool = typer.Option(False, "--no-analysis", help="Skip the analysis at the end.")) -> None:
+        """Run a simulation into a run folder (result.nc, config.toml, fronts.csv, figures)."""
+        from detachwave.config.load import load_config
+        _run(load_config(config, set_ or ()), out, overwrite, resume, not no_analysis)
+
+    @app.command()
+    def demo(out: Path = typer.Option(Path("detachwave-demo"), "-o", "--out", help="Run folder to write."),
+             quick: bool = typer.Option(False, "--quick", help="Coarser and shorter (CI, under 30 s)."),
+             three_d: bool = typer.Option(False, "--3d", help="The 3D hemisphere instead of the 2D half-disk."),
+             overwrite: bool = typer.Option(True, "--overwrite/--no-overwrite", help="Replace the demo folder.")) -> None:
+        """Run the paper's 2D case (no files needed), write its run folder and a kymograph PNG."""
+        from detachwave.config.load import load_config
+        if three_d:
+            try:
+                from detachwave.run.setup3d import demo_base_3d
+            except ImportError:
+                raise UserInputError("--3d: the 3D model is not available in this version") from None
+            config = load_config(base=demo_base_3d(quick))
+        else:
+            from detachwave.run.demo import demo_base
+            config = load_config(base=demo_base(quick))
+        ds = _run(config, out, overwrite, False)
+        png = out / "kymograph.png"
+        if not png.exists():
+            from detachwave.run.quicklook import kymograph_png
+            kymograph_png(ds, png)
+        typer.echo(f"kymograph: {png}")
+
+    @app.command()
+    def bench(sizes: str = typer.Option("10000,40000,160000", help="Element counts (comma separated)."),
+              steps: int = typer.Option(2000, help="Steps per timing."),
+              threads: str = typer.Option("1,2", help="Thread counts (comma separated)."),
+              repeats: int = typer.Option(3, help="Timings per case (median reported)."),
+              as_json: bool = typer.Option(False, "--json", help="Print a JSON list instead of a table.")) -> None:
+        """Time the Q4 internal force + step on block meshes: element-cycles per second."""
+        from detachwave.run.bench import print_results, run_benchmark
+        results = run_benchmark([int(s) for s in sizes.split(",")], steps,
+                                [int(t) for t in threads.split(",")], repeats)
+        print_results(results, as_json)
