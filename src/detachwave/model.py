@@ -47,10 +47,12 @@ class Model:
     def dilatational_speed(self) -> float:
         return self.material.wave_speeds().longitudinal
 
-    def stable_time_step(self, bulk_viscosity_linear: float = 0.0) -> float:
-        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi), xi = b1 (s), before any safety factor."""
-        xi = bulk_viscosity_linear
-        return float(self.length.min() / self.dilatational_speed * (np.sqrt(1 + xi * xi) - xi))
+    def stable_time_step(self, bulk_viscosity_linear: float = 0.0, stiffness_damping: float = 0.0) -> float:
+        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi) (s), before any safety factor, with the damping
+        ratio at the element's highest frequency xi = b1 + beta c_d / L_e."""
+        cd = self.dilatational_speed
+        xi = bulk_viscosity_linear + stiffness_damping * cd / self.length
+        return float(np.min(self.length / cd * (np.sqrt(1 + xi * xi) - xi)))
 
     def critical_element(self) -> int:
         return int(np.argmin(self.length))

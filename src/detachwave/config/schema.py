@@ -97,6 +97,7 @@ class Solver(_Section):
     bulk_viscosity_linear: float = Field(0.06, ge=0)
     bulk_viscosity_quadratic: float = Field(1.2, ge=0)
     hourglass_stiffness: float = Field(0.05, ge=0)
+    mesh_damping_ratio: float = Field(0.2, ge=0, lt=1.0)
     threads: int = Field(0, ge=0)
     energy_error_limit: float = Field(0.5, gt=0)
 

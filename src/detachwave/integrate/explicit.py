@@ -69,7 +69,8 @@ class Explicit:
 
     def __init__(self, model: Model, dt: float, prescribed: Prescribed | None = None,
                  contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
-                 damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None):
+                 damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None,
+                 stiffness_damping: float = 0.0):
         self.model = model
         import numba
         self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
@@ -95,6 +96,7 @@ class Explicit:
         self.f_t = np.zeros(nc)
         self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
         self.par = self._parameters(bulk_viscosity, damping, damping_until)
+        self.par[K.P_BETA] = stiffness_damping
 
     def _parameters(self, bulk_viscosity, damping, damping_until) -> np.ndarray:
         mat, c = self.model.material, self.contact

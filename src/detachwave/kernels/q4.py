@@ -32,17 +32,19 @@ def inv_cbrt(J):
 
 
 @njit(cache=True, inline="always")
-def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2):
+def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta):
     """Internal forces of element e (scalar-in, scalar-out, inlined).
 
     Returns
     -------
     tuple of 12 floats: f0x, f0y, f1x, f1y, f2x, f2y, f3x, f3y (N/m), det F, strain energy (J/m),
-    hourglass energy (J/m), viscous power (W/m). Forces are zero when det F <= 0 (or NaN).
+    hourglass energy (J/m), viscous power (W/m) of the bulk viscosity and of the stiffness-
+    proportional damping sigma_d = beta (2 mu dev D + K tr D I), D = sym(dF/dt F^-1). Forces are zero when det F <= 0 (or NaN).
     """
     F11 = F12 = F21 = F22 = 0.0
     L11 = L12 = L21 = L22 = 0.0
     q1 = q2 = 0.0
+    w1 = w2 = 0.0
     for a in range(4):
         n = conn[e, a]
         x1 = X[n, 0] + u[n, 0]
@@ -60,6 +62,8 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
         g = gamma[e, a]
         q1 += g * x1
         q2 += g * x2
+        w1 += g * v[n, 0]
+        w2 += g * v[n, 1]
     J = F11 * F22 - F12 * F21
     if not J > 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, J, 0.0, 0.0, 0.0
@@ -70,30 +74,43 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
     b12 = F11 * F21 + F12 * F22
     trb3 = (b11 + b22 + 1.0) * (1.0 / 3.0)
     # bulk viscosity (Cauchy): sigma_v = rho L (b1 cd - b2^2 L min(0, tr D)) tr D
-    trD = (L11 * F22 - L12 * F21 - L21 * F12 + L22 * F11) / J
+    iJ1 = 1.0 / J
+    D11 = (L11 * F22 - L12 * F21) * iJ1          # D = sym(Fdot F^-1)
+    D22 = (L22 * F11 - L21 * F12) * iJ1
+    D12 = 0.5 * ((L12 * F11 - L11 * F12) + (L21 * F22 - L22 * F21)) * iJ1
+    trD = D11 + D22
     Lc = Le[e]
     sig_v = rho * Lc * (b1 * cd - b2 * b2 * Lc * min(0.0, trD)) * trD
+    # stiffness-proportional (Kelvin-Voigt) damping: sigma_d = beta (2 mu dev D + K tr D I)
+    s11 = beta * (2.0 * mu * (D11 - trD / 3.0) + K * trD)
+    s22 = beta * (2.0 * mu * (D22 - trD / 3.0) + K * trD)
+    s12 = beta * 2.0 * mu * D12
     p = K * J * (J - 1.0) + J * sig_v
-    t11 = mu * jm23 * (b11 - trb3) + p
-    t22 = mu * jm23 * (b22 - trb3) + p
-    t12 = mu * jm23 * b12
-    iJ = A0[e] / J
+    t11 = mu * jm23 * (b11 - trb3) + p + J * s11
+    t22 = mu * jm23 * (b22 - trb3) + p + J * s22
+    t12 = mu * jm23 * b12 + J * s12
+    power = (sig_v * trD + s11 * D11 + s22 * D22 + 2.0 * s12 * D12) * J * A0[e]
+    iJ = A0[e] * iJ1
     P11 = (t11 * F22 - t12 * F12) * iJ          # A0 * P = A0 * tau F^-T
     P12 = (t12 * F11 - t11 * F21) * iJ
     P21 = (t12 * F22 - t22 * F12) * iJ
     P22 = (t22 * F11 - t12 * F21) * iJ
     kh = k_hg[e]
     g0, g1, g2, g3 = kh * gamma[e, 0], kh * gamma[e, 1], kh * gamma[e, 2], kh * gamma[e, 3]
+    power += beta * kh * (w1 * w1 + w2 * w2)     # the same Kelvin-Voigt damping on the hourglass modes
+    psi_hg = 0.5 * kh * (q1 * q1 + q2 * q2)
+    q1 += beta * w1
+    q2 += beta * w2
     psi = A0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
     return (P11 * B[e, 0, 0] + P12 * B[e, 1, 0] + g0 * q1, P21 * B[e, 0, 0] + P22 * B[e, 1, 0] + g0 * q2,
             P11 * B[e, 0, 1] + P12 * B[e, 1, 1] + g1 * q1, P21 * B[e, 0, 1] + P22 * B[e, 1, 1] + g1 * q2,
             P11 * B[e, 0, 2] + P12 * B[e, 1, 2] + g2 * q1, P21 * B[e, 0, 2] + P22 * B[e, 1, 2] + g2 * q2,
             P11 * B[e, 0, 3] + P12 * B[e, 1, 3] + g3 * q1, P21 * B[e, 0, 3] + P22 * B[e, 1, 3] + g3 * q2,
-            J, psi, 0.5 * kh * (q1 * q1 + q2 * q2), sig_v * trD * J * A0[e])
+            J, psi, psi_hg, power)
 
 
 @njit(cache=True, parallel=True)
-def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt, with_energy,
+def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
                    fe, J_el, e_strain, e_hg, e_vd):
     """Parallel element pass.
 
@@ -104,14 +121,15 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
     conn : (n_el, 4) int64; B : (n_el, 2, 4); A0, k_hg, Le : (n_el,); gamma : (n_el, 4)
         Connectivity, centroid gradients (1/m), areas (m^2), hourglass stiffness (N/m^2),
         characteristic lengths (m), hourglass base vectors (1).
-    mu, K, rho, cd, b1, b2, dt : float
-        Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), step (s).
+    mu, K, rho, cd, b1, b2, beta, dt : float
+        Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), stiffness-
+        proportional damping time (s), step (s).
 
     Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``J_el`` (n_el,) det F, and when
     ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m); accumulates ``e_vd`` += viscous work (J/m).
     """
     for e in prange(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
         fe[e, 0, 0], fe[e, 0, 1], fe[e, 1, 0], fe[e, 1, 1] = r[0], r[1], r[2], r[3]
         fe[e, 2, 0], fe[e, 2, 1], fe[e, 3, 0], fe[e, 3, 1] = r[4], r[5], r[6], r[7]
         J_el[e] = r[8]
@@ -122,13 +140,13 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
 
 
 @njit(cache=True)
-def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt, with_energy,
+def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
                            f_int, J_el, e_strain, e_hg, e_vd):
     """Serial twin of :func:`element_forces` + :func:`gather`: scatters straight into ``f_int``
     (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the gather)."""
     f_int[:] = 0.0
     for e in range(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2)
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
         n0, n1, n2, n3 = conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3]
         f_int[n0, 0] += r[0]
         f_int[n0, 1] += r[1]

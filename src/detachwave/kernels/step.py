@@ -26,7 +26,8 @@ P_MU_S, P_MU_K, P_DECAY = 6, 7, 8
 P_V, P_T_SLIDE, P_RAMP = 9, 10, 11
 P_ALPHA, P_T_ALPHA_END = 12, 13
 P_PENALTY = 14                  # 0 = kinematic, 1 = penalty
-N_PAR = 15
+P_BETA = 15                     # stiffness-proportional damping time (s)
+N_PAR = 16
 # --- acc indices ---
 A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
 A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
@@ -179,15 +180,16 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
     """
     taken = 0
     mu, K, rho, cd, b1, b2 = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
+    beta = par[P_BETA]
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
         if serial:
-            element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt_avg,
+            element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
                                    last, f_int, J_el, e_strain, e_hg, e_vd)
         else:
-            element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, dt_avg,
+            element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
                            last, fe, J_el, e_strain, e_hg, e_vd)
             gather(fe, node_ptr, node_slot, f_int)
         if not np.min(J_el) > 0.0:

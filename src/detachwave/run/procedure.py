@@ -46,6 +46,7 @@ def provenance(setup: Setup) -> dict:
                                    if getattr(c.material, k) is not None),
         sliding_velocity=c.loading.sliding_velocity, dimension=2, element="CPE4R-like Q4 (one point, FB hourglass)",
         time_step=setup.integrator.dt, stable_time_step=setup.stable_step,
+        stiffness_damping=setup.stiffness_damping, mesh_damping_ratio=c.solver.mesh_damping_ratio,
         penalty_time_step=setup.penalty_step if np.isfinite(setup.penalty_step) else -1.0,
         n_elements=setup.mesh.n_elements, n_nodes=setup.mesh.n_nodes,
         min_jacobian_ratio=setup.quality["min_jacobian_ratio"], max_aspect_ratio=setup.quality["max_aspect_ratio"],

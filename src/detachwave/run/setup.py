@@ -36,6 +36,7 @@ class Setup:
     grid: np.ndarray            # kymograph x grid (m)
     stable_step: float          # s, elastic stable step (with bulk viscosity), before safety
     penalty_step: float         # s, stable step of the penalty springs (inf for kinematic)
+    stiffness_damping: float    # s, beta of the Kelvin-Voigt damping
     quality: dict
 
 
@@ -85,7 +86,8 @@ def build(config: Config) -> Setup:
     contact = ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
                           ld.sliding_velocity, sched.slide_start, ld.ramp_time, trib)
 
-    stable = model.stable_time_step(sv.bulk_viscosity_linear)
+    beta = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
+    stable = model.stable_time_step(sv.bulk_viscosity_linear, beta)
     penalty_step = np.inf
     if k_pen > 0:
         omega_pen = np.sqrt(np.max(k_pen * trib / model.mass[bottom]))
@@ -105,9 +107,10 @@ def build(config: Config) -> Setup:
     damping = ld.indentation_damping
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
-                          damping=damping, damping_until=sched.slide_start)
+                          damping=damping, damping_until=sched.slide_start,
+                          stiffness_damping=beta)
     half = mesh.nodes[bottom, 0].max()
     n_half = int(np.floor(half / config.output.kymograph_spacing + 1e-9))
     grid = config.output.kymograph_spacing * np.arange(-n_half, n_half + 1)
     tracked = int(bottom[np.argmin(np.abs(mesh.nodes[bottom, 0]))])
-    return Setup(config, mesh, model, integrator, sched, bottom, tracked, grid, stable, penalty_step, quality)
+    return Setup(config, mesh, model, integrator, sched, bottom, tracked, grid, stable, penalty_step, beta, quality)
