@@ -82,6 +82,11 @@ class Run:
         self.resumed = False
         self.fold_time = None          # first time the lower surface overhangs (x not monotone)
         self.fold_x = np.nan
+        self.fields = None
+        if setup.config.output.fields_interval > 0:
+            from detachwave.run.fields import FieldWriter
+            self.fields = FieldWriter(self.out_dir, setup)
+            self.next_field = 0.0
         path = self.out_dir / RESULT
         state = checkpoint.load(self.out_dir) if resume else None
         if resume and state is None and path.exists():
@@ -109,6 +114,9 @@ class Run:
         self.e_scale = max(self.e_scale, abs(scalars["ALLWK"]), scalars["ALLKE"] + scalars["ALLIE"])
         self._snapshots()
         self.last = scalars
+        if self.fields is not None and self.setup.integrator.time >= self.next_field * (1 - 1e-9):
+            self.fields.write()
+            self.next_field += self.setup.config.output.fields_interval
 
     def _snapshots(self) -> None:
         ig, sched = self.setup.integrator, self.setup.schedule
@@ -172,6 +180,8 @@ def run_loop(run: Run, progress=None) -> str:
         run.record()
         run.frame_index = 1
     while True:
+        while run.next_frame_time() <= ig.time * (1 + 1e-12):   # frame interval < time step:
+            run.frame_index += 1                                # a frame every step
         n = ig.advance_to(run.next_frame_time())
         run.wall = _time.perf_counter() - start
         if n < 0:

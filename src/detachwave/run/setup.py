@@ -101,9 +101,6 @@ def build(config: Config) -> Setup:
                                  "c_p = {:.4g} m/s); use 0 (automatic), a smaller step, or set "
                                  "solver.force_time_step = true".format(material.wave_speeds().longitudinal))
         dt = sv.time_step
-    if config.output.frame_interval < dt:
-        raise UserInputError(f"output.frame_interval = {config.output.frame_interval:.3g} s is shorter than the "
-                             f"time step {dt:.3g} s; use a frame interval >= the time step")
     damping = ld.indentation_damping
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),

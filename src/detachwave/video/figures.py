@@ -1,0 +1,35 @@
+"""Figures of a video run; each function draws on an ``ax`` and returns it (no ``plt.show()``)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def plot_kymograph(ds, ax=None, fronts=None):
+    """Kymograph ``contact(time, x)`` as an image, time (ms) up, x (mm) across; fronts (a
+    fronts.csv table, optional) drawn as straight lines from start to end. Returns the Axes."""
+    import matplotlib.pyplot as plt
+    ax = ax or plt.gca()
+    t, x = ds["time"].values * 1e3, ds["x"].values * 1e3
+    ax.pcolormesh(x, t, ds["contact"].transpose("time", "x").values, shading="nearest",
+                  cmap="gray", vmin=0, vmax=1, rasterized=True)
+    if fronts is not None and len(fronts):
+        for row in fronts.itertuples():
+            ax.plot([row.x_start * 1e3, row.x_end * 1e3], [row.t_start * 1e3, row.t_end * 1e3], lw=1.2,
+                    color="tab:red" if row.kind == "forward" else "tab:cyan")
+    frame = ds.attrs.get("frame", "")
+    ax.set_xlabel(f"x, {frame} frame (mm)")
+    ax.set_ylabel("time (ms)")
+    ax.set_title(f"{frame} frame, V_substrate = {ds.attrs.get('sliding_velocity', np.nan):.3g} m/s")
+    return ax
+
+
+def save_kymograph_figure(path, kymograph, kymograph_lab, fronts=None) -> None:
+    """kymograph.png: the lab-frame and the sample-frame kymographs side by side."""
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    a, b = fig.subplots(1, 2)
+    plot_kymograph(kymograph_lab, a)
+    plot_kymograph(kymograph, b, fronts)
+    fig.savefig(path, dpi=120)

@@ -1,0 +1,72 @@
+"""AVI/MP4 (and other containers FFmpeg reads) through PyAV, decoded to grey.
+
+A container's frame rate is the *playback* rate chosen when the movie was encoded, not the camera's
+recording rate, so ``metadata.frame_rate`` is ``None`` and the user gives ``--fps``; the playback
+rate is kept as ``playback_rate`` for information. Frames are decoded in order; random access
+re-opens and decodes forward, so pipelines should use :meth:`iter_frames`.
+"""
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+
+from detachwave.video.readers import VideoFileError, VideoMetadata, VideoReader, check_range, register_reader
+
+
+def _is_movie(head: bytes) -> bool:
+    return (head[:4] == b"RIFF" and head[8:12] == b"AVI ") or head[4:8] == b"ftyp" or head[:4] == b"\x1aE\xdf\xa3"
+
+
+@register_reader("movie", suffixes=(".avi", ".mp4", ".mov", ".mkv"), sniff=_is_movie)
+class MovieReader(VideoReader):
+    """Grey frames of the first video stream of a movie file."""
+
+    def __init__(self, path):
+        super().__init__(path)
+        import av
+        try:
+            with av.open(str(self.path)) as container:
+                stream = container.streams.video[0]
+                n = sum(1 for p in container.demux(stream) if p.size)
+                rate = float(stream.average_rate) if stream.average_rate else None
+                width, height, fmt = stream.codec_context.width, stream.codec_context.height, \
+                    stream.codec_context.pix_fmt or ""
+        except (av.error.FFmpegError, IndexError, OSError) as err:
+            raise VideoFileError(f"{str(self.path)!r} is not a readable movie ({err})") from None
+        if n == 0:
+            raise VideoFileError(f"{str(self.path)!r} has no video frames (empty or truncated)")
+        deep = "16" in fmt or "10" in fmt or "12" in fmt
+        self._gray = "gray16le" if deep else "gray"
+        bits = 16 if deep else 8
+        self._meta = VideoMetadata(
+            path=str(self.path), format="movie", n_frames=n, frame_shape=(height, width),
+            dtype="uint16" if deep else "uint8", real_bits=bits, black_level=0.0,
+            white_level=float(2 ** bits - 1), frame_rate=None, playback_rate=rate,
+            extra={"pixel_format": fmt})
+
+    @property
+    def metadata(self) -> VideoMetadata:
+        return self._meta
+
+    def iter_frames(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        import av
+        start, stop = check_range(start, stop, len(self))
+        index = 0
+        try:
+            with av.open(str(self.path)) as container:
+                for frame in container.decode(video=0):
+                    if index >= stop:
+                        break
+                    if index >= start:
+                        yield index, frame.to_ndarray(format=self._gray)
+                    index += 1
+        except av.error.FFmpegError as err:
+            raise VideoFileError(f"{str(self.path)!r}: decoding failed at frame {index} ({err})") from None
+        if index < stop:
+            raise VideoFileError(f"{str(self.path)!r} is truncated: {index} of {stop} frames decoded")
+
+    def read_frame(self, index: int) -> np.ndarray:
+        if not 0 <= index < len(self):
+            raise IndexError(f"frame {index} is outside 0..{len(self) - 1}")
+        return next(self.iter_frames(index, index + 1))[1]

@@ -1,0 +1,74 @@
+"""The run folder of ``detachwave video``: kymograph.nc (+ kymograph_lab.nc), kymograph.png,
+fronts.csv, patch_track.csv and summary.json."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from detachwave.errors import UserInputError
+
+FRONT_COLUMNS = ("front_id", "kind", "t_start", "t_end", "x_start", "x_end", "speed_mean", "speed_max",
+                 "speed_at_exit", "ratio_to_rayleigh", "ratio_to_shear", "ratio_to_longitudinal",
+                 "regime", "fit_degree", "fit_coefficients")
+
+
+def prepare_out_dir(out_dir, overwrite: bool) -> Path:
+    """Create ``out_dir``; refuse an existing non-empty one unless ``overwrite``."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UserInputError(f"output {str(out)!r} is a file; give a folder with -o")
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise UserInputError(f"output folder {str(out)!r} is not empty; choose another -o or add --overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def find_fronts(kymograph):
+    """``(analysis, fronts table)`` from :func:`detachwave.analysis.analyze` on the sample-frame
+    kymograph; ``(None, empty table)`` when the analysis module is not installed."""
+    try:
+        from detachwave.analysis import analyze
+    except ImportError:
+        return None, pd.DataFrame(columns=list(FRONT_COLUMNS))
+    analysis = analyze(kymograph)
+    return analysis, analysis.fronts
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def write_run(result, out: Path, analysis=None, fronts: pd.DataFrame | None = None) -> dict:
+    """Write the run folder of a :class:`~detachwave.video.pipeline.VideoResult`; returns the summary."""
+    from detachwave.video.figures import save_kymograph_figure
+    if analysis is not None:
+        try:
+            from detachwave.analysis import write_outputs
+            write_outputs(analysis, result.kymograph, out, overwrite=True)
+        except ImportError:
+            pass
+    result.kymograph.to_netcdf(out / "kymograph.nc", engine="h5netcdf")
+    result.kymograph_lab.to_netcdf(out / "kymograph_lab.nc", engine="h5netcdf")
+    fronts = fronts if fronts is not None else pd.DataFrame(columns=list(FRONT_COLUMNS))
+    if not (out / "fronts.csv").exists():
+        fronts.to_csv(out / "fronts.csv", index=False, float_format="%.10g")
+    result.track.to_csv(out / "patch_track.csv", index=False)
+    save_kymograph_figure(out / "kymograph.png", result.kymograph, result.kymograph_lab, fronts)
+    summary = dict(result.summary, n_fronts=int(len(fronts)), analysis_available=analysis is not None)
+    if len(fronts):
+        summary["front_speeds_m_s"] = [float(v) for v in fronts["speed_mean"]]
+    previous = out / "summary.json"
+    if previous.exists():                  # the analysis wrote its own summary: keep it inside ours
+        try:
+            summary["analysis"] = json.loads(previous.read_text())
+        except ValueError:
+            pass
+    previous.write_text(json.dumps(summary, indent=2, default=_json_default))
+    return summary
