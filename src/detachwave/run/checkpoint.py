@@ -15,7 +15,9 @@ NAME = "checkpoint.pkl"
 def save(run) -> None:
     state = dict(integrator={k: v.copy() for k, v in run.setup.integrator.state_arrays().items()},
                  frame_index=run.frame_index, n_frames=run.recorder.n_written, snapshots=run.snapshots,
-                 e_scale=run.e_scale, wall=run.wall, recent=list(run.recent))
+                 e_scale=run.e_scale, wall=run.wall, recent=list(run.recent), fold_time=run.fold_time,
+                 fold_x=run.fold_x, field_entries=list(run.fields.entries) if run.fields else [],
+                 next_field=getattr(run, "next_field", 0.0))
     path = run.out_dir / NAME
     tmp = path.with_suffix(".tmp")
     with open(tmp, "wb") as f:

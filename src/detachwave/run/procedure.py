@@ -98,6 +98,11 @@ class Run:
             self.frame_index = state["frame_index"]
             self.snapshots = state["snapshots"]
             self.e_scale, self.wall = state["e_scale"], state["wall"]
+            self.recent.extend(state["recent"])
+            self.fold_time, self.fold_x = state["fold_time"], state["fold_x"]
+            if self.fields is not None:
+                self.fields.entries = list(state["field_entries"])
+                self.next_field = state["next_field"]
             self.recorder = Recorder(path, setup.grid, {}, setup.config.output.flush_frames,
                                      resume_frames=state["n_frames"])
             self.resumed = True
@@ -194,7 +199,7 @@ def run_loop(run: Run, progress=None) -> str:
         if progress is not None:
             progress(ig.time, setup.schedule.end, ig.steps, run.wall)
         if interval > 0 and _time.perf_counter() - last_ckpt > interval:
-            run.recorder.flush()
+            run.recorder.sync()
             checkpoint.save(run)
             last_ckpt = _time.perf_counter()
 

@@ -119,6 +119,15 @@ class Recorder:
         self.rows.clear()
         self.file.flush()
 
+    def sync(self) -> None:
+        """Flush, close and reopen the file: after this the file on disk is complete and valid even
+        if the process is killed before the next append (an HDF5 file that is only flushed can be
+        left unreadable by a kill)."""
+        self.flush()
+        self.file.close()
+        self.file = h5netcdf.File(self.path, "a")
+        self._h5 = None
+
     def write_node_forces(self, node_x0: np.ndarray, forces: dict[str, np.ndarray]) -> None:
         """Bottom nodes' initial positions and normal nodal forces at the named snapshots."""
         f = self.file
