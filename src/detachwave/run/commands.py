@@ -51,14 +51,32 @@ def _run(config, out: Path, overwrite: bool, resume: bool, analyze: bool = True)
 
 
 def _print_fronts(out: Path) -> None:
-    fronts = out / "fronts.csv"
-    if not fronts.exists():
+    """The fronts by kind (count, median speeds and their ratios to c_R, c_s, c_p, regimes) and
+    the scratch-point frequency, from the run's summary.json."""
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    path = out / "summary.json"
+    if not path.exists():
         return
-    try:
-        from detachwave.analysis.commands import print_fronts_table
-    except ImportError:
-        return
-    print_fronts_table(fronts)
+    summary = json.loads(path.read_text())
+    table = Table(title=f"{summary.get('n_fronts', 0)} fronts (lab frame, medians)")
+    for col in ("kind", "count", "speed m/s", "max m/s", "/c_R", "/c_s", "/c_p", "regimes"):
+        table.add_column(col, justify="right")
+    for kind, k in summary.get("fronts_by_kind", {}).items():
+        med = lambda key: k[key]["median"] if isinstance(k.get(key), dict) else float("nan")  # noqa: E731
+        regimes = ", ".join(f"{r} {n}" for r, n in k.get("regimes", {}).items())
+        table.add_row(kind, str(k["count"]), f"{med('speed_mean'):.2f}", f"{med('speed_max'):.2f}",
+                      f"{med('ratio_to_rayleigh'):.2f}", f"{med('ratio_to_shear'):.2f}",
+                      f"{med('ratio_to_longitudinal'):.2f}", regimes)
+    console = Console()
+    console.print(table)
+    freq = summary.get("frequency") or {}
+    if freq.get("mean") is not None:
+        console.print(f"scratch-point frequency: {freq['mean']:.4g} +- {freq.get('uncertainty', float('nan')):.2g} Hz "
+                      f"({freq.get('n_events', '?')} events)")
 
 
 def register(app: typer.Typer) -> None:

@@ -142,7 +142,9 @@ class Run:
         if not np.isfinite(s["ETOTAL"]):
             return "unstable: NaN in the state"
         drift = abs(s["ETOTAL"])
-        if self.e_scale > 0 and drift > setup.config.solver.energy_error_limit * self.e_scale:
+        # energies below ~1e-9 of mu * width^2 (J/m) are round-off: no balance check there
+        floor = 1e-9 * setup.model.material.shear_modulus * setup.config.geometry.width ** 2
+        if drift > setup.config.solver.energy_error_limit * max(self.e_scale, floor):
             return (f"unstable: energy balance broken (|ETOTAL| = {drift:.3g} J/m against "
                     f"max(ALLWK, ALLKE + ALLIE) = {self.e_scale:.3g} J/m)")
         if self.sample.min_dx <= 0 and self.fold_time is None:
@@ -226,8 +228,17 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
     out_dir = Path(out_dir)
     prepare_folder(out_dir, overwrite, resume)
     set_threads(config.solver.threads)
+    target = None
+    if config.loading.normal_force > 0 and not resume:
+        from detachwave.run.target_load import depth_for_force, replace_loading
+        depth, force, tries = depth_for_force(config)
+        target = dict(normal_force_target=config.loading.normal_force, normal_force_reached=force,
+                      normal_force_tries=tries, indentation_depth_found=depth)
+        config = config.model_copy(update={"loading": replace_loading(config, depth, config.loading.normal_force)})
     setup = build(config)
     run = Run(setup, out_dir, resume=resume)
+    if target:
+        run.recorder.set_attrs(**target)
     from detachwave.run.progress import progress_reporter
     termination = "interrupted"
     try:

@@ -73,9 +73,6 @@ def build(config: Config) -> Setup:
     top = mesh.boundary("top")
     ld, ct, sv = config.loading, config.contact, config.solver
 
-    if ld.normal_force > 0:
-        raise UserInputError("loading.normal_force (a target load) is not supported by this version; "
-                             "give loading.indentation_depth instead")
     presc = (Prescribed.of(top, 0, 0.0) +
              Prescribed.of(top, 1, -ld.indentation_depth, kind=0, t0=0.0, t1=ld.indentation_time))
     trib = tributary_lengths(mesh.nodes[bottom, 0])
