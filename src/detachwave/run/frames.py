@@ -7,13 +7,20 @@ from detachwave.kernels import step as K
 from detachwave.kernels.surface import sample_surface
 
 
-def has_detachment(in_contact: np.ndarray, min_nodes: int = 2) -> bool:
-    """True when an open run of >= min_nodes nodes lies between two contact nodes."""
+def has_detachment(in_contact: np.ndarray, height: np.ndarray, min_gap: float, min_nodes: int = 2) -> bool:
+    """True when >= min_nodes consecutive nodes between two contact nodes are lifted by more than
+    ``min_gap`` (m): a detachment, not contact flicker (micrometre gaps).
+
+    in_contact : (n_b,) bool, height : (n_b,) height of the bottom nodes above the substrate (m).
+    """
     idx = np.flatnonzero(in_contact)
     if idx.size < 2:
         return False
-    gaps = np.diff(idx) - 1            # open nodes between consecutive contact nodes
-    return bool(np.any(gaps >= min_nodes))
+    lifted = (~in_contact[idx[0]:idx[-1] + 1]) & (height[idx[0]:idx[-1] + 1] > min_gap)
+    if lifted.sum() < min_nodes:
+        return False
+    runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], lifted.astype(np.int8), [0]]))))[::2]
+    return bool(np.any(runs >= min_nodes))
 
 
 class FrameSampler:

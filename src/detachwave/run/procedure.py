@@ -132,7 +132,10 @@ class Run:
         self.recent.append((t, ig.f_n.copy()))
         if "end_of_indentation" not in self.snapshots and t >= sched.slide_start:
             self.snapshots["end_of_indentation"] = (t, ig.f_n.copy())
-        if t > sched.slide_start and has_detachment(ig.status > 0):
+        bottom = self.setup.bottom
+        height = self.setup.mesh.nodes[bottom, 1] + ig.u[bottom, 1]
+        min_gap = 0.2 * self.setup.config.geometry.element_size_contact
+        if t > sched.slide_start and has_detachment(ig.status > 0, height, min_gap):
             self.snapshots["before_first_wave"] = self.recent[0]
 
     def stop_reason(self) -> str | None:
