@@ -34,9 +34,12 @@ XI = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 ETA = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
 ZETA = np.array([-1.0, -1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
 HG = np.stack([ETA * ZETA, ZETA * XI, XI * ETA, XI * ETA * ZETA])      # (4, 8)
+# fused multiply-add contraction only (no reassociation): ~1.5x faster, and the serial and the
+# parallel variants still run the same inlined arithmetic (a test checks they stay bit-identical)
+_FM = {"contract"}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FM)
 def _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33):
     """F = I + H (9), its cofactor C = J F^-T (9, row-major) and J = det F."""
     F11, F12, F13 = 1.0 + H11, H12, H13
@@ -49,7 +52,19 @@ def _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33):
     return F11, F12, F13, F21, F22, F23, F31, F32, F33, C11, C12, C13, C21, C22, C23, C31, C32, C33, J
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FM)
+def _accumulate(s, u, v, n, bx, by, bz, s0, s1, s2, s3):
+    """s + node n's contributions to H = du/dX, L = dv/dX (row-major) and HG_c . u (c-major)."""
+    ux, uy, uz = u[n, 0], u[n, 1], u[n, 2]
+    vx, vy, vz = v[n, 0], v[n, 1], v[n, 2]
+    return (s[0] + ux * bx, s[1] + ux * by, s[2] + ux * bz, s[3] + uy * bx, s[4] + uy * by, s[5] + uy * bz,
+            s[6] + uz * bx, s[7] + uz * by, s[8] + uz * bz, s[9] + vx * bx, s[10] + vx * by, s[11] + vx * bz,
+            s[12] + vy * bx, s[13] + vy * by, s[14] + vy * bz, s[15] + vz * bx, s[16] + vz * by, s[17] + vz * bz,
+            s[18] + s0 * ux, s[19] + s0 * uy, s[20] + s0 * uz, s[21] + s1 * ux, s[22] + s1 * uy, s[23] + s1 * uz,
+            s[24] + s2 * ux, s[25] + s2 * uy, s[26] + s2 * uz, s[27] + s3 * ux, s[28] + s3 * uy, s[29] + s3 * uz)
+
+
+@njit(cache=True, fastmath=_FM)
 def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta):
     """Stress and hourglass resultants of element e (scalar-in, scalar-out, inlined).
 
@@ -60,25 +75,18 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
     stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I). All zero but det F when
     det F <= 0 (or NaN). Nodal forces follow from :func:`node_force`.
     """
-    H11 = H12 = H13 = H21 = H22 = H23 = H31 = H32 = H33 = 0.0
-    L11 = L12 = L13 = L21 = L22 = L23 = L31 = L32 = L33 = 0.0
-    a0x = a0y = a0z = a1x = a1y = a1z = a2x = a2y = a2z = a3x = a3y = a3z = 0.0
-    for a in range(8):
-        n = conn[e, a]
-        bx, by, bz = B[e, 0, a], B[e, 1, a], B[e, 2, a]
-        ux, uy, uz = u[n, 0], u[n, 1], u[n, 2]
-        vx, vy, vz = v[n, 0], v[n, 1], v[n, 2]
-        H11 += ux * bx; H12 += ux * by; H13 += ux * bz                     # noqa: E702
-        H21 += uy * bx; H22 += uy * by; H23 += uy * bz                     # noqa: E702
-        H31 += uz * bx; H32 += uz * by; H33 += uz * bz                     # noqa: E702
-        L11 += vx * bx; L12 += vx * by; L13 += vx * bz                     # noqa: E702
-        L21 += vy * bx; L22 += vy * by; L23 += vy * bz                     # noqa: E702
-        L31 += vz * bx; L32 += vz * by; L33 += vz * bz                     # noqa: E702
-        s0, s1, s2, s3 = HG[0, a], HG[1, a], HG[2, a], HG[3, a]
-        a0x += s0 * ux; a0y += s0 * uy; a0z += s0 * uz                     # noqa: E702
-        a1x += s1 * ux; a1y += s1 * uy; a1z += s1 * uz                     # noqa: E702
-        a2x += s2 * ux; a2y += s2 * uy; a2z += s2 * uz                     # noqa: E702
-        a3x += s3 * ux; a3y += s3 * uy; a3z += s3 * uz                     # noqa: E702
+    s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    s = _accumulate(s, u, v, conn[e, 0], B[e, 0, 0], B[e, 1, 0], B[e, 2, 0], 1.0, 1.0, 1.0, -1.0)
+    s = _accumulate(s, u, v, conn[e, 1], B[e, 0, 1], B[e, 1, 1], B[e, 2, 1], 1.0, -1.0, -1.0, 1.0)
+    s = _accumulate(s, u, v, conn[e, 2], B[e, 0, 2], B[e, 1, 2], B[e, 2, 2], -1.0, -1.0, 1.0, -1.0)
+    s = _accumulate(s, u, v, conn[e, 3], B[e, 0, 3], B[e, 1, 3], B[e, 2, 3], -1.0, 1.0, -1.0, 1.0)
+    s = _accumulate(s, u, v, conn[e, 4], B[e, 0, 4], B[e, 1, 4], B[e, 2, 4], -1.0, -1.0, 1.0, 1.0)
+    s = _accumulate(s, u, v, conn[e, 5], B[e, 0, 5], B[e, 1, 5], B[e, 2, 5], -1.0, 1.0, -1.0, -1.0)
+    s = _accumulate(s, u, v, conn[e, 6], B[e, 0, 6], B[e, 1, 6], B[e, 2, 6], 1.0, 1.0, 1.0, 1.0)
+    s = _accumulate(s, u, v, conn[e, 7], B[e, 0, 7], B[e, 1, 7], B[e, 2, 7], 1.0, -1.0, -1.0, -1.0)
+    (H11, H12, H13, H21, H22, H23, H31, H32, H33, L11, L12, L13, L21, L22, L23, L31, L32, L33,
+     a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z) = s
     (F11, F12, F13, F21, F22, F23, F31, F32, F33,
      C11, C12, C13, C21, C22, C23, C31, C32, C33, J) = _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33)
     if not J > 0.0:
@@ -137,14 +145,21 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
 
 
 @njit(cache=True, inline="always")
-def node_force(e, a, B, r):
-    """Force (N) on local node a of element e from the resultants ``r`` of :func:`h8_element`."""
+def node_force(e, a, B, r, s0, s1, s2, s3):
+    """Force (N) on local node a of element e from the resultants ``r`` of :func:`h8_element`;
+    s0..s3 = HG[:, a] (passed as literals so that the compiler folds them)."""
     bx, by, bz = B[e, 0, a], B[e, 1, a], B[e, 2, a]
-    s0, s1, s2, s3 = HG[0, a], HG[1, a], HG[2, a], HG[3, a]
     fx = r[0] * bx + r[1] * by + r[2] * bz + (s0 * r[9] + s1 * r[12] + s2 * r[15] + s3 * r[18])
     fy = r[3] * bx + r[4] * by + r[5] * bz + (s0 * r[10] + s1 * r[13] + s2 * r[16] + s3 * r[19])
     fz = r[6] * bx + r[7] * by + r[8] * bz + (s0 * r[11] + s1 * r[14] + s2 * r[17] + s3 * r[20])
     return fx, fy, fz
+
+
+@njit(cache=True, inline="always")
+def _add(f, n, fn):
+    f[n, 0] += fn[0]
+    f[n, 1] += fn[1]
+    f[n, 2] += fn[2]
 
 
 @njit(cache=True, parallel=True)
@@ -168,8 +183,14 @@ def element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta
     """
     for e in prange(conn.shape[0]):
         r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
-        for a in range(8):
-            fe[e, a, 0], fe[e, a, 1], fe[e, a, 2] = node_force(e, a, B, r)
+        fe[e, 0, 0], fe[e, 0, 1], fe[e, 0, 2] = node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0)
+        fe[e, 1, 0], fe[e, 1, 1], fe[e, 1, 2] = node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0)
+        fe[e, 2, 0], fe[e, 2, 1], fe[e, 2, 2] = node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0)
+        fe[e, 3, 0], fe[e, 3, 1], fe[e, 3, 2] = node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0)
+        fe[e, 4, 0], fe[e, 4, 1], fe[e, 4, 2] = node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0)
+        fe[e, 5, 0], fe[e, 5, 1], fe[e, 5, 2] = node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0)
+        fe[e, 6, 0], fe[e, 6, 1], fe[e, 6, 2] = node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0)
+        fe[e, 7, 0], fe[e, 7, 1], fe[e, 7, 2] = node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0)
         J_el[e] = r[21]
         e_vd[e] += r[24] * dt
         if with_energy:
@@ -185,12 +206,14 @@ def element_forces_scatter(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, 
     f_int[:] = 0.0
     for e in range(conn.shape[0]):
         r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
-        for a in range(8):
-            n = conn[e, a]
-            fx, fy, fz = node_force(e, a, B, r)
-            f_int[n, 0] += fx
-            f_int[n, 1] += fy
-            f_int[n, 2] += fz
+        _add(f_int, conn[e, 0], node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0))
+        _add(f_int, conn[e, 1], node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0))
+        _add(f_int, conn[e, 2], node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0))
+        _add(f_int, conn[e, 3], node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0))
+        _add(f_int, conn[e, 4], node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0))
+        _add(f_int, conn[e, 5], node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0))
+        _add(f_int, conn[e, 6], node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0))
+        _add(f_int, conn[e, 7], node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0))
         J_el[e] = r[21]
         e_vd[e] += r[24] * dt
         if with_energy:

@@ -20,9 +20,18 @@ from numba import njit, prange
 
 @njit(cache=True, inline="always")
 def inv_cbrt(J):
-    """J^(-1/3): Newton on y^-3 = J from a series guess when |J - 1| < 0.25 (3 steps reach
-    round-off), the library cbrt elsewhere (libm cbrt costs ~30 ns here)."""
+    """J^(-1/3) to round-off without libm's cbrt (~30 ns here).
+
+    |J - 1| < 0.05 (the usual case for an elastomer): degree-5 Taylor guess (error < 2e-9) and one
+    Newton step on y^-3 = J (quadratic: error < 1e-17). |J - 1| < 0.25: quadratic guess and three
+    Newton steps. Elsewhere: the library cbrt.
+    """
     d = J - 1.0
+    if abs(d) < 0.05:
+        d2 = d * d
+        y = (1.0 - d * (1.0 / 3.0) + d2 * ((2.0 / 9.0) - d * (14.0 / 81.0))
+             + d2 * d2 * ((35.0 / 243.0) - d * (91.0 / 729.0)))
+        return y * (4.0 - J * y * y * y) * (1.0 / 3.0)
     if abs(d) < 0.25:
         y = 1.0 - d * (1.0 / 3.0) + d * d * (2.0 / 9.0)
         for _ in range(3):

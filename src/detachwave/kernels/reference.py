@@ -10,10 +10,10 @@ Q4 element (plane strain, total Lagrangian, one point at the centroid)::
     sigma_v = rho L_e (b1 c_d - b2^2 L_e min(0, tr D)) tr D               (bulk viscosity, Pa)
     sigma_d = beta (2 mu dev D + K tr D I),  D = sym l                    (stiffness damping, Pa)
     P    = tau F^-T                                                        (first Piola, Pa)
-    f_a  = A0 P dN_a/dX + k_hg (gamma . x) gamma_a                         (N/m per unit depth)
+    f_a  = A0 P dN_a/dX + k_hg (gamma . x + beta gamma . v) gamma_a        (N/m per unit depth)
 
 Energies per element: strain A0 psi(F), hourglass 0.5 k_hg |gamma . x|^2 (J/m), viscous power
-(sigma_v tr D + sigma_d : D) J A0 (W/m).
+(sigma_v tr D + sigma_d : D) J A0 + beta k_hg |gamma . v|^2 (W/m).
 
 Contact with the rigid plane y = 0 moving at v_s along x (one node, see :func:`contact_node`).
 """
@@ -63,8 +63,9 @@ def q4_element_force(x_nodes, v_nodes, B, A0, gamma, k_hg, Le, material: NeoHook
     tau = material.kirchhoff_stress(F) + J * (sigma_v * np.eye(3) + sigma_d)
     P = tau @ np.linalg.inv(F).T
     q = gamma @ x_nodes                         # (2,) hourglass mode amplitudes (m)
-    f = A0 * (P[:2, :2] @ B).T + k_hg * np.outer(gamma, q)
-    power = (sigma_v * trD + np.sum(sigma_d * D)) * J * A0
+    qdot = gamma @ v_nodes                      # (2,) their rates (m/s)
+    f = A0 * (P[:2, :2] @ B).T + k_hg * np.outer(gamma, q + beta * qdot)
+    power = (sigma_v * trD + np.sum(sigma_d * D)) * J * A0 + beta * k_hg * qdot @ qdot
     return f, J, A0 * material.strain_energy(F), 0.5 * k_hg * q @ q, power
 
 

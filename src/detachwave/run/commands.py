@@ -124,6 +124,24 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"kymograph: {png}")
 
     @app.command()
+    def verify() -> None:
+        """Run fast rungs of the verification ladder and print measured against expected."""
+        from rich.console import Console
+        from rich.table import Table
+
+        from detachwave.verification import run_checks
+        rows = run_checks()
+        table = Table(title="detachwave verify")
+        for col in ("check", "measured", "expected", "error", "tolerance", ""):
+            table.add_column(col, justify="right")
+        for r in rows:
+            table.add_row(r["check"], f"{r['measured']:.6g}", f"{r['expected']:.6g}", f"{r['error']:.2e}",
+                          f"{r['tolerance']:.0e}", "ok" if r["passed"] else "FAILED")
+        Console().print(table)
+        if not all(r["passed"] for r in rows):
+            raise typer.Exit(1)
+
+    @app.command()
     def bench(sizes: str = typer.Option("10000,40000,160000", help="Element counts (comma separated)."),
               steps: int = typer.Option(2000, help="Steps per timing."),
               threads: str = typer.Option("1,2", help="Thread counts (comma separated)."),

@@ -1,0 +1,92 @@
+"""The explicit integrator of an H8 model: the 2D :class:`~detachwave.integrate.explicit.Explicit`
+with three components per node, the H8 kernels and contact against the plane z = 0.
+
+State (float64, SI): ``u``, ``v``, ``vn`` (n_nodes, 3), ``clock`` = [t, dt, dt_prev, step], ``acc``
+(:mod:`detachwave.kernels.step3d`), contact ``status`` (n_c,), ``f_n`` (n_c,), ``f_t`` (n_c, 2) (N),
+``e_vd`` (n_el,). The public methods (advance_to, energies, energy_time, time, dt, steps,
+state_arrays, load_state, current_stable_step) are those of the 2D integrator.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from detachwave.integrate.explicit import ContactSpec, Explicit, Prescribed
+from detachwave.kernels import step3d as K
+from detachwave.model3d import Model3D, face_areas
+
+
+class Explicit3D(Explicit):
+    """Central-difference integrator of one H8 model with its constraints (energies in J)."""
+
+    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd")
+
+    def __init__(self, model: Model3D, dt: float, prescribed: Prescribed | None = None,
+                 contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
+                 damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None,
+                 stiffness_damping: float = 0.0):
+        import numba
+
+        self.model = model
+        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
+        nn, ne = model.mesh.n_nodes, model.mesh.n_elements
+        self.u, self.v, self.vn = np.zeros((nn, 3)), np.zeros((nn, 3)), np.zeros((nn, 3))
+        self.f_ext, self.f_int = np.zeros((nn, 3)), np.zeros((nn, 3))
+        self.fe = np.zeros((0, 8, 3) if self.serial else (ne, 8, 3))
+        self.J_el = np.ones(ne)
+        self.e_strain, self.e_hg, self.e_vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
+        self.clock = np.array([0.0, dt, dt, 0.0])
+        self.acc = np.zeros(K.N_ACC)
+        self.prescribed = prescribed or Prescribed.empty()
+        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
+        nc = self.contact.nodes.size
+        self.status = np.zeros(nc, np.int64)
+        self.f_n = np.zeros(nc)
+        self.f_t = np.zeros((nc, 2))
+        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
+        self.par = self._parameters(bulk_viscosity, damping, damping_until, stiffness_damping)
+
+    def _parameters(self, bulk_viscosity, damping, damping_until, stiffness_damping=0.0) -> np.ndarray:
+        mat, c = self.model.material, self.contact
+        par = np.zeros(K.N_PAR)
+        par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
+        par[K.P_CD] = mat.wave_speeds().longitudinal
+        par[K.P_B1], par[K.P_B2] = bulk_viscosity
+        par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
+        par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
+        par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
+        par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
+        par[K.P_BETA] = stiffness_damping
+        return par
+
+    def _ensure_buffers(self) -> None:
+        """The parallel assembly needs the element force buffer (allocated on first use)."""
+        if not self.serial and self.fe.shape[0] != self.model.mesh.n_elements:
+            self.fe = np.zeros((self.model.mesh.n_elements, 8, 3))
+
+    def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
+        """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
+        inverted in step -(r + 1) of this call)."""
+        self._ensure_buffers()
+        m, mesh, p = self.model, self.model.mesh, self.prescribed
+        return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn,
+                         self.f_ext, self.f_int, m.mass, mesh.elements, m.B, m.volume, m.hX, m.k_hg, m.length,
+                         self.fe, self.J_el, self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
+                         p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
+                         self.status, self.f_n, self.f_t, self.par, self.acc)
+
+    @property
+    def tangential_force(self) -> tuple[float, float]:
+        """Sum of the friction forces on the elastomer (N) along x and y."""
+        return float(self.acc[K.A_FT]), float(self.acc[K.A_FTY])
+
+    def current_stable_step(self, b1: float) -> float:
+        """Stable step of the deformed mesh (s): min V(x) / max face area(x) / c_d (sqrt(1 + b1^2) - b1)."""
+        xe = (self.model.mesh.nodes + self.u)[self.model.mesh.elements]
+        volume = self.model.volume * np.abs(self._jacobians())
+        length = np.min(volume / face_areas(xe).max(axis=1))
+        return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))
+
+    def _jacobians(self) -> np.ndarray:
+        """det F per element at u_n from the uniform gradient (1)."""
+        F = np.eye(3) + np.einsum("eai,eja->eij", self.u[self.model.mesh.elements], self.model.B)
+        return np.linalg.det(F)

@@ -1,0 +1,159 @@
+r"""Compiled central-difference time stepping with lumped mass (3D, H8).
+
+The same named sub-steps as the 2D loop (:mod:`detachwave.kernels.step`)::
+
+    forces      f_int(u_n, v_{n-1/2})                       element_forces + gather (H8)
+    predictor   v* = v_{n-1/2} + dt_avg (f_ext - f_int)/m   (mass damping alpha in step I)
+    constraints prescribed displacements, then the contact correction against the plane z = 0
+    update      u_{n+1} = u_n + dt v_{n+1/2}
+
+The substrate moves along +x; friction is a vector in the plane (isotropic Coulomb). ``par`` and
+``acc`` use the 2D layout (the predictor, prescribed-displacement and update sub-steps are the 2D
+ones) with one more accumulator, ``A_FTY``, the tangential force along y.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from detachwave.kernels.h8 import element_forces, element_forces_scatter
+from detachwave.kernels.q4 import gather
+from detachwave.kernels.step import _damping_work, _predict, _prescribe, _update, smooth_step
+
+# --- par indices (the 2D layout) ---
+P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
+P_MU_S, P_MU_K, P_DECAY = 6, 7, 8
+P_V, P_T_SLIDE, P_RAMP = 9, 10, 11
+P_ALPHA, P_T_ALPHA_END = 12, 13
+P_PENALTY = 14                  # 0 = kinematic, 1 = penalty
+P_BETA = 15                     # stiffness-proportional damping time (s)
+N_PAR = 16
+# --- acc indices (the 2D layout + A_FTY) ---
+A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
+A_WK_AHEAD, A_FD_AHEAD = 7, 8
+A_FTY = 9
+N_ACC = 10
+
+
+@njit(cache=True)
+def substrate_velocity(par, t):
+    return par[P_V] * smooth_step((t - par[P_T_SLIDE]) / par[P_RAMP])
+
+
+@njit(cache=True)
+def _friction(vn, i, m, fn, vs, dt_avg, mu_s, mu_k, decay):
+    """Coulomb stick/slip of node i pressed with fn (N): fills vn[i, :2]; returns (status, ftx, fty).
+
+    Stick when the force that keeps the node moving with the substrate is <= mu_s fn; else slip
+    with mu fn against the trial slip velocity w, mu = mu_k + (mu_s - mu_k) exp(-decay |w|).
+    """
+    wx = vn[i, 0] - vs
+    wy = vn[i, 1]
+    ftx = -m * wx / dt_avg
+    fty = -m * wy / dt_avg
+    if ftx * ftx + fty * fty <= (mu_s * fn) ** 2:
+        vn[i, 0] = vs
+        vn[i, 1] = 0.0
+        return 1, ftx, fty
+    w = np.sqrt(wx * wx + wy * wy)
+    mu = mu_k + (mu_s - mu_k) * np.exp(-decay * w)
+    ftx = -mu * fn * wx / w
+    fty = -mu * fn * wy / w
+    vn[i, 0] += ftx * dt_avg / m
+    vn[i, 1] += fty * dt_avg / m
+    return 2, ftx, fty
+
+
+@njit(cache=True)
+def _contact(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_avg, status, f_n, f_t, acc):
+    """Contact correction against the rigid plane z = 0 moving at vs along x.
+
+    Kinematic (par[P_PENALTY] == 0): a candidate whose predicted position penetrates gets the
+    normal force that puts it on the plane; penalty: N = k_pen * penetration at u_n. Friction from
+    :func:`_friction`. Fills ``status`` (n_c,) (0 open, 1 stick, 2 slip), ``f_n`` (n_c,) and ``f_t``
+    (n_c, 2) (N, on the elastomer); books the substrate's work (acc[A_WK]) and the frictional
+    dissipation (acc[A_FD]) over (du_{n-1/2} + du_{n+1/2}) / 2, and the force sums.
+    """
+    mu_s, mu_k, decay = par[P_MU_S], par[P_MU_K], par[P_DECAY]
+    penalty = par[P_PENALTY] > 0.5
+    fn_sum = ftx_sum = fty_sum = 0.0
+    for k in range(cand.shape[0]):
+        i = cand[k]
+        m = mass[i]
+        z_now = X[i, 2] + u[i, 2]
+        fn = 0.0
+        if penalty:
+            if z_now < 0.0:
+                fn = -k_pen[k] * z_now
+                vn[i, 2] += fn * dt_avg / m
+        elif z_now + dt * vn[i, 2] < 0.0:
+            dv = -(z_now + dt * vn[i, 2]) / dt
+            vn[i, 2] += dv
+            fn = m * dv / dt_avg
+        if fn <= 0.0:
+            status[k] = 0
+            f_n[k] = f_t[k, 0] = f_t[k, 1] = 0.0
+            continue
+        status[k], ftx, fty = _friction(vn, i, m, fn, vs, dt_avg, mu_s, mu_k, decay)
+        f_n[k], f_t[k, 0], f_t[k, 1] = fn, ftx, fty
+        fn_sum += fn
+        ftx_sum += ftx
+        fty_sum += fty
+        slip_x = 0.5 * (dt_prev * (v[i, 0] - vs_prev) + dt * (vn[i, 0] - vs))
+        slip_y = 0.5 * (dt_prev * v[i, 1] + dt * vn[i, 1])
+        acc[A_FD] -= ftx * slip_x + fty * slip_y
+        acc[A_FD_AHEAD] -= 0.5 * dt * (ftx * (vn[i, 0] - vs) + fty * vn[i, 1])
+        acc[A_WK] += ftx * 0.5 * (dt_prev * vs_prev + dt * vs) + fn * 0.5 * (dt_prev * v[i, 2] + dt * vn[i, 2])
+        acc[A_WK_AHEAD] += 0.5 * dt * (ftx * vs + fn * vn[i, 2])
+    acc[A_FN] = fn_sum
+    acc[A_FT] = ftx_sum
+    acc[A_FTY] = fty_sum
+
+
+@njit(cache=True)
+def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
+            conn, B, V0, hX, k_hg, Le, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
+            pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc):
+    """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
+    (-1 - steps when an element inverts: J <= 0 or NaN).
+
+    Arrays as in :func:`detachwave.kernels.step.advance` with 3 components per node (N, m, m/s),
+    H8 geometry (``B`` (n_el, 3, 8), ``V0``, ``hX`` (n_el, 4, 3)), ``fe`` (n_el, 8, 3) and ``f_t``
+    (n_c, 2). ``serial`` selects the one-thread scatter assembly (bit-identical to the gather).
+    On return ``v`` holds v_{n+1/2} of the last step and ``vn`` v_{n-1/2}; e_strain/e_hg hold the
+    energies at the start of the last step.
+    """
+    taken = 0
+    mu, K, rho, cd, b1, b2, beta = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2], par[P_BETA]
+    while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
+        t, dt, dt_prev = clock[0], clock[1], clock[2]
+        dt_avg = 0.5 * (dt + dt_prev)
+        last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
+        if serial:
+            element_forces_scatter(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
+                                   last, f_int, J_el, e_strain, e_hg, e_vd)
+        else:
+            element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
+                           last, fe, J_el, e_strain, e_hg, e_vd)
+            gather(fe, node_ptr, node_slot, f_int)
+        if not np.min(J_el) > 0.0:
+            return -1 - taken
+        acc[A_WK_AHEAD] = 0.0
+        acc[A_FD_AHEAD] = 0.0
+        alpha = par[P_ALPHA] if t < par[P_T_ALPHA_END] else 0.0
+        _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha)
+        if alpha > 0.0:
+            acc[A_VD_DAMP] += _damping_work(mass, v, vn, alpha, dt_avg)
+        _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t + dt, dt, dt_prev, dt_avg, acc)
+        vs = substrate_velocity(par, t + 0.5 * dt)
+        if cand.shape[0] > 0:
+            _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
+                     status, f_n, f_t, acc)
+        acc[A_SUB_X] += vs * dt
+        acc[A_SUB_V] = vs
+        _update(u, v, vn, dt)
+        clock[0] = t + dt
+        clock[2] = dt
+        clock[3] += 1
+        taken += 1
+    return taken

@@ -1,0 +1,146 @@
+"""3D mesh generators: structured mapped hexahedral meshes (pure NumPy).
+
+``hemisphere`` is the lower cap of a sphere of radius R: bottom surface
+``z = R - sqrt(R^2 - x^2 - y^2)`` for ``r <= width/2``, a vertical free cylinder ``r = width/2``,
+and a flat anchored top at ``z = height``; the lowest point is at the origin. The (x, y) disc is an
+O-grid ("butterfly"): a uniform square core of element size ``h_contact`` plus four side blocks
+graded out to the rim; the z-layers grow from ``h_contact`` at the bottom to ``h_far`` at the top.
+Both graded directions keep the fine absolute spacing next to the contact (the core edge, the
+bottom) and squeeze the shorter rays and columns in their coarse elements.
+
+Named node sets: ``bottom`` (= ``contact``), ``top``, ``side`` (the free lateral surface),
+``centre_line`` (bottom nodes on y = 0, sorted by x) and ``scratch_line`` (bottom nodes on x = 0,
+sorted by y). The core has an even number of elements per side, so both lines are node lines.
+Hex numbering as in :mod:`detachwave.kernels.h8` (nodes 0-3 on the lower face).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from detachwave.mesh.generate import graded_sizes
+from detachwave.mesh.mesh import Mesh
+
+
+def blended_positions(sizes: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Node distances (m, shape (m, n + 1)) along m lines of lengths ``lengths`` that follow the
+    reference element ``sizes`` (n,) near 0 and absorb ``length - sum(sizes)`` in the large
+    elements (weights sizes^2; proportional when that would thin an element below a quarter)."""
+    d = np.concatenate([[0.0], np.cumsum(sizes)])
+    delta = np.asarray(lengths, dtype=float)[:, None] - d[-1]
+    for p in (2.0, 1.0):
+        w = np.concatenate([[0.0], np.cumsum(sizes ** p)]) / np.sum(sizes ** p)
+        thick = np.diff(d[None, :] + delta * w[None, :], axis=1)
+        if p == 1.0 or np.all(thick >= 0.25 * sizes[None, :]):
+            return d[None, :] + delta * w[None, :]
+
+
+def _merge(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Merge coincident points: (unique points, index of each input point among them)."""
+    rep = np.arange(points.shape[0])
+    pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
+    for i, j in pairs[np.argsort(pairs[:, 0], kind="stable")]:
+        rep[j] = min(rep[j], rep[i])
+    keep, inverse = np.unique(rep, return_inverse=True)
+    return points[keep], inverse
+
+
+def _grid_quads(n_i: int, n_j: int, offset: int) -> np.ndarray:
+    """Counter-clockwise quads of an (n_j + 1, n_i + 1) grid numbered row by row (j rows, i columns)."""
+    ids = offset + np.arange((n_i + 1) * (n_j + 1)).reshape(n_j + 1, n_i + 1)
+    return np.stack([ids[:-1, :-1], ids[:-1, 1:], ids[1:, 1:], ids[1:, :-1]], axis=-1).reshape(-1, 4)
+
+
+def disc_quads(rim_radius: float, core_half: float, h: float, h_far: float, growth: float):
+    """O-grid quad mesh of the disc r <= rim_radius: nodes (n, 2) (m) and quads (n_q, 4)."""
+    n_c = 2 * max(1, int(round(core_half / h)))
+    t = np.linspace(-1.0, 1.0, n_c + 1)
+    cx, cy = np.meshgrid(core_half * t, core_half * t)
+    points, quads = [np.stack([cx.ravel(), cy.ravel()], axis=1)], [_grid_quads(n_c, n_c, 0)]
+    h_radial = min(h_far, 0.5 * np.pi * rim_radius / n_c)
+    sizes = graded_sizes(rim_radius - core_half, h, h_radial, growth)
+    edge = np.stack([np.full(n_c + 1, core_half), core_half * t], axis=1)          # x = s, y in [-s, s]
+    theta = 0.25 * np.pi * t
+    rim = rim_radius * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    ray = rim - edge
+    length = np.linalg.norm(ray, axis=1)
+    d = blended_positions(sizes, length) / length[:, None]                         # (n_c + 1, n_r + 1)
+    block = edge[:, None, :] + d[:, :, None] * ray[:, None, :]                     # rows j, columns k
+    offset = points[0].shape[0]
+    for quarter in range(4):
+        c, s = np.cos(0.5 * np.pi * quarter), np.sin(0.5 * np.pi * quarter)
+        rot = block @ np.array([[c, s], [-s, c]])
+        points.append(rot.reshape(-1, 2))
+        quads.append(_grid_quads(d.shape[1] - 1, n_c, offset))
+        offset += rot.shape[0] * rot.shape[1]
+    nodes, inverse = _merge(np.concatenate(points), 1e-9 * rim_radius)
+    return nodes, inverse[np.concatenate(quads)]
+
+
+def extrude(plane: np.ndarray, quads: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hexes between the node layers ``z`` (n_layers, n_plane) over the (x, y) ``plane`` nodes."""
+    n_p, n_l = plane.shape[0], z.shape[0]
+    nodes = np.concatenate([np.column_stack([plane, z[k]]) for k in range(n_l)])
+    layers = np.arange(n_l - 1)[:, None, None] * n_p
+    elements = np.concatenate([quads[None] + layers, quads[None] + layers + n_p], axis=2).reshape(-1, 8)
+    return nodes, elements
+
+
+def _named_sets(nodes: np.ndarray, bottom: np.ndarray, top: np.ndarray, side: np.ndarray, tol: float) -> dict:
+    by_xy = lambda ids: ids[np.lexsort((nodes[ids, 1], nodes[ids, 0]))]          # noqa: E731
+    bottom, top = by_xy(bottom), by_xy(top)
+    line = bottom[np.abs(nodes[bottom, 1]) <= tol]
+    scratch = bottom[np.abs(nodes[bottom, 0]) <= tol]
+    return {"bottom": bottom, "contact": bottom, "top": top, "side": np.sort(side),
+            "centre_line": line[np.argsort(nodes[line, 0])], "scratch_line": scratch[np.argsort(nodes[scratch, 1])]}
+
+
+def hemisphere(radius: float, width: float, height: float, h_contact: float, h_far: float,
+               core_width: float | None = None, growth: float = 1.15) -> Mesh:
+    """Graded mapped H8 mesh of the lower cap of a sphere (see the module docstring). Lengths in m;
+    ``core_width`` is the side of the uniform square core (default 0.9 x the rim radius)."""
+    rim = width / 2
+    core_half = min(0.5 * (core_width or 0.9 * rim), 0.5 * rim)
+    plane, quads = disc_quads(rim, core_half, h_contact, h_far, growth)
+    r2 = np.sum(plane ** 2, axis=1)
+    z_bottom = radius - np.sqrt(radius ** 2 - r2)
+    sizes = graded_sizes(height, h_contact, h_far, growth)
+    z = z_bottom[None, :] + blended_positions(sizes, height - z_bottom).T            # (n_layers, n_plane)
+    z[-1] = height
+    nodes, elements = extrude(plane, quads, z)
+    n_p, n_l = plane.shape[0], z.shape[0]
+    on_rim = np.flatnonzero(np.sqrt(r2) >= rim * (1 - 1e-9))
+    side = (np.arange(n_l)[:, None] * n_p + on_rim[None, :]).ravel()
+    sets = _named_sets(nodes, np.arange(n_p), np.arange(n_p) + (n_l - 1) * n_p, side, 1e-9 * rim)
+    return Mesh(nodes, elements, sets)
+
+
+def block3d(width: float, depth: float, height: float, h: float,
+            origin: tuple[float, float, float] | None = None) -> Mesh:
+    """Uniform H8 mesh of [x0, x0 + width] x [y0, y0 + depth] x [z0, z0 + height], element size ~h
+    (m); the default origin centres it on x = y = 0 with its bottom on z = 0. Sets as for the
+    hemisphere plus ``left``/``right`` (x faces), ``front``/``back`` (y faces)."""
+    x0, y0, z0 = origin if origin is not None else (-width / 2, -depth / 2, 0.0)
+    nx, ny, nz = (max(1, int(round(s / h))) for s in (width, depth, height))
+    plane_x, plane_y = np.meshgrid(x0 + np.linspace(0, width, nx + 1), y0 + np.linspace(0, depth, ny + 1))
+    plane = np.column_stack([plane_x.ravel(), plane_y.ravel()])
+    z = np.repeat(z0 + np.linspace(0, height, nz + 1)[:, None], plane.shape[0], axis=1)
+    nodes, elements = extrude(plane, _grid_quads(nx, ny, 0), z)
+    n_p = plane.shape[0]
+    tol = 1e-9 * max(width, depth, height)
+    face = lambda col, value: np.flatnonzero(np.abs(nodes[:, col] - value) <= tol)  # noqa: E731
+    lateral = [face(0, x0), face(0, x0 + width), face(1, y0), face(1, y0 + depth)]
+    sets = _named_sets(nodes, np.arange(n_p), np.arange(n_p) + nz * n_p, np.unique(np.concatenate(lateral)), tol)
+    sets.update(left=lateral[0], right=lateral[1], front=lateral[2], back=lateral[3])
+    return Mesh(nodes, elements, sets)
+
+
+def from_config(geometry) -> Mesh:
+    """The 3D mesh a :class:`~detachwave.config.schema.Geometry` section asks for."""
+    g = geometry
+    if g.kind == "hemisphere":
+        return hemisphere(g.radius, g.width, g.height, g.element_size_contact, g.element_size_far,
+                          g.fine_zone_width, g.grading)
+    if g.kind == "block":
+        return block3d(g.width, g.depth, g.height, g.element_size_contact)
+    raise ValueError(f"geometry kind {g.kind!r} is not a 3D geometry")

@@ -1,0 +1,128 @@
+"""The discrete 3D model: an H8 mesh + material + the per-element geometry the H8 kernels need,
+and the model's own stable time step (the integrator applies the safety factor).
+
+Hourglass stiffness ``k_e = c mu V (B:B) / 3``: with it a slab of cubes with u independent of z
+(plane strain) carries exactly the hourglass energy of the Q4 model (``k = c mu A (B:B)``) per unit
+depth, so one coefficient means the same in 2D and 3D.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from detachwave.kernels.h8 import ETA, HG, XI, ZETA
+from detachwave.material import NeoHookean
+from detachwave.mesh.mesh import Mesh
+from detachwave.model import node_slots
+
+_GAUSS = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+# the 6 faces (outward normals by the right-hand rule)
+FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+
+
+@dataclass(frozen=True)
+class Model3D:
+    """Arrays of an H8 model (SI units).
+
+    Attributes
+    ----------
+    mesh : Mesh
+    material : NeoHookean
+    B : (n_el, 3, 8) uniform gradients (1/V) int dN_A/dX_J dV (1/m)
+    volume : (n_el,) reference volumes (m^3)
+    hX : (n_el, 4, 3) hourglass projections sum_A HG[c, A] X[A, J] (m)
+    k_hg : (n_el,) hourglass stiffness (N/m)
+    length : (n_el,) characteristic length, volume / largest face area (m)
+    mass : (n_nodes,) lumped (row-sum) nodal mass (kg)
+    node_ptr, node_slot : CSR lists of each node's element slots (e * 8 + a)
+    """
+
+    mesh: Mesh
+    material: NeoHookean
+    B: np.ndarray
+    volume: np.ndarray
+    hX: np.ndarray
+    k_hg: np.ndarray
+    length: np.ndarray
+    mass: np.ndarray
+    node_ptr: np.ndarray
+    node_slot: np.ndarray
+    hourglass_coefficient: float
+
+    @property
+    def area(self) -> np.ndarray:
+        """Alias of :attr:`volume` (the 2D model's per-element measure)."""
+        return self.volume
+
+    @property
+    def dilatational_speed(self) -> float:
+        return self.material.wave_speeds().longitudinal
+
+    def stable_time_step(self, bulk_viscosity_linear: float = 0.0, stiffness_damping: float = 0.0) -> float:
+        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi) (s) before any safety factor, with the damping
+        ratio at the element's highest frequency xi = b1 + beta c_d / L_e."""
+        cd = self.dilatational_speed
+        xi = bulk_viscosity_linear + stiffness_damping * cd / self.length
+        return float(np.min(self.length / cd * (np.sqrt(1 + xi * xi) - xi)))
+
+    def critical_element(self) -> int:
+        return int(np.argmin(self.length))
+
+
+def _shape_gradients(xi: float, eta: float, zeta: float) -> np.ndarray:
+    """dN_A/dxi_k (3, 8) of the trilinear hex at a point of the parent cube."""
+    return 0.125 * np.stack([XI * (1 + eta * ETA) * (1 + zeta * ZETA),
+                             ETA * (1 + xi * XI) * (1 + zeta * ZETA),
+                             ZETA * (1 + xi * XI) * (1 + eta * ETA)])
+
+
+def face_areas(x: np.ndarray) -> np.ndarray:
+    """Areas (m^2) of the 6 faces of hexes with corner positions x (ne, 8, 3): (ne, 6)."""
+    f = x[:, FACES]                                                    # (ne, 6, 4, 3)
+    return 0.5 * np.linalg.norm(np.cross(f[:, :, 2] - f[:, :, 0], f[:, :, 3] - f[:, :, 1]), axis=-1)
+
+
+def h8_geometry(nodes: np.ndarray, elements: np.ndarray):
+    """Uniform gradients B (ne, 3, 8), volumes (ne,), hourglass projections hX (ne, 4, 3) and
+    characteristic lengths (ne,). int dN/dX dV = int adj(J) dN/dxi dxi is a polynomial of degree
+    <= 3 in each parent coordinate, so the 2x2x2 Gauss rule is exact."""
+    x = nodes[elements]                                                # (ne, 8, 3)
+    integral = np.zeros((x.shape[0], 3, 8))
+    volume = np.zeros(x.shape[0])
+    for xi in _GAUSS:
+        for eta in _GAUSS:
+            for zeta in _GAUSS:
+                dN = _shape_gradients(xi, eta, zeta)
+                jac = np.einsum("ka,eaj->ekj", dN, x)                  # d x_j / d xi_k
+                det = np.linalg.det(jac)
+                adj = np.linalg.inv(jac) * det[:, None, None]          # det * jac^-1 (j, k)
+                integral += np.einsum("ejk,ka->eja", adj, dN)
+                volume += det
+    B = integral / volume[:, None, None]
+    hX = np.einsum("ca,eaj->ecj", HG, x)
+    return B, volume, hX, volume / face_areas(x).max(axis=1)
+
+
+def lumped_mass_h8(nodes: np.ndarray, elements: np.ndarray, density: float) -> np.ndarray:
+    """Row-sum lumped mass m_A = rho int N_A dV (kg), 2x2x2 Gauss."""
+    x = nodes[elements]
+    me = np.zeros(elements.shape)
+    for xi in _GAUSS:
+        for eta in _GAUSS:
+            for zeta in _GAUSS:
+                N = 0.125 * (1 + xi * XI) * (1 + eta * ETA) * (1 + zeta * ZETA)
+                det = np.linalg.det(np.einsum("ka,eaj->ekj", _shape_gradients(xi, eta, zeta), x))
+                me += density * det[:, None] * N[None, :]
+    return np.bincount(elements.ravel(), weights=me.ravel(), minlength=nodes.shape[0])
+
+
+def build_model_h8(mesh: Mesh, material: NeoHookean, hourglass_coefficient: float = 0.05) -> Model3D:
+    """Precompute everything the H8 kernels need (refuses inverted elements)."""
+    B, volume, hX, length = h8_geometry(mesh.nodes, mesh.elements)
+    if not np.all(volume > 0):
+        raise ValueError(f"{int(np.sum(volume <= 0))} hexahedra have non-positive volume (inverted)")
+    k_hg = hourglass_coefficient * material.shear_modulus * volume * np.einsum("eja,eja->e", B, B) / 3.0
+    mass = lumped_mass_h8(mesh.nodes, mesh.elements, material.density)
+    ptr, slot = node_slots(mesh.elements, mesh.n_nodes)
+    return Model3D(mesh, material, B, volume, hX, k_hg, length, mass, ptr, slot, hourglass_coefficient)

@@ -1,0 +1,56 @@
+"""CLI commands: ``detachwave sweep SWEEP.toml -o DIR`` and ``detachwave report DIR``."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def _print_outcome(outcome) -> None:
+    from rich.console import Console
+
+    console = Console()
+    console.print(f"sweep '{outcome.out_dir}': {outcome.total} points, {outcome.done} run now, "
+                  f"{outcome.skipped} skipped (complete or failed before), {outcome.failed} failed")
+    console.print(f"table: {outcome.out_dir / 'sweep.csv'} (and sweep.nc); "
+                  f"report: detachwave report {outcome.out_dir}")
+    if outcome.failed:
+        console.print("[red]failed points keep FAILED.json with their error; rerun them with "
+                      "--retry-failed[/]")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def sweep(spec: Path = typer.Argument(..., help="Sweep file (TOML: base, mode, replicates, [axes])."),
+              out: Path = typer.Option(..., "-o", "--out", help="Sweep folder (created; reused to resume)."),
+              scheduler: Optional[str] = typer.Option(None, "--scheduler",
+                                                      help="Address of a running dask scheduler, e.g. tcp://host:8786."),
+              workers: Optional[int] = typer.Option(None, "--workers",
+                                                    help="Local worker processes (default: the CPUs)."),
+              retry_failed: bool = typer.Option(False, "--retry-failed", help="Rerun points that failed before."),
+              dry_run: bool = typer.Option(False, "--dry-run", help="Write plan.csv and stop."),
+              no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar.")) -> None:
+        """Run every point of a sweep (one run folder each) on dask; resumable; then collect."""
+        from detachwave.sweep.dask_runner import prepare, run_sweep
+        from detachwave.sweep.plan import load_spec
+
+        parsed = load_spec(spec)
+        if dry_run:
+            points = prepare(parsed, out)
+            typer.echo(f"{len(points)} points written to {out / 'plan.csv'}")
+            return
+        outcome = run_sweep(parsed, out, scheduler=scheduler, workers=workers,
+                            retry_failed=retry_failed, progress=not no_progress)
+        _print_outcome(outcome)
+        if outcome.failed:
+            raise typer.Exit(1)
+
+    @app.command()
+    def report(directory: Path = typer.Argument(..., help="Sweep folder written by `detachwave sweep`."),
+               html: bool = typer.Option(False, "--html", help="Also write report.html.")) -> None:
+        """Collect a sweep and write DIR/report/report.md with the Fig. 4 panels and the claims."""
+        from detachwave.plot.report import write_report
+
+        path = write_report(directory, html=html)
+        typer.echo(f"report written to {path}")
