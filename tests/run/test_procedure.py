@@ -14,8 +14,15 @@ def test_target_normal_force_is_reached(tmp_path):
     ds = dw.simulate(c, tmp_path / "r", progress=False, analyze=False)
     # the secant iteration stops within 1 % of the target at the end of the hold
     assert abs(ds.attrs["normal_force_reached"] - 1200.0) <= 12.0
+    assert ds.attrs["indentation_depth_found"] > 0
     end = ds.sel(time=slice(ds.attrs["sliding_start_time"] * 0.95, None)).normal_force.mean()
     assert abs(float(end) - 1200.0) <= 24.0
+
+
+def test_target_mean_pressure_is_reached(tmp_path):
+    c = dw.load_config(overrides=SMALL + ["loading.mean_pressure=2.0e5", "loading.sliding_velocity=0"])
+    ds = dw.simulate(c, tmp_path / "r", progress=False, analyze=False)
+    assert abs(ds.attrs["mean_pressure_reached"] - 2.0e5) <= 2.0e3
 
 
 def test_run_folder_follows_the_contract(tmp_path):

@@ -82,12 +82,19 @@ class Contact(_Section):
 class Loading(_Section):
     indentation_depth: float = Field(1e-3, ge=0)
     normal_force: float = Field(0.0, ge=0)
+    mean_pressure: float = Field(0.0, ge=0)
     indentation_time: float = Field(2e-3, gt=0)
     hold_time: float = Field(1.5e-3, ge=0)
     indentation_damping: float = Field(6000.0, ge=0)
     sliding_velocity: float = 3.0
     ramp_time: float = Field(1e-4, gt=0)
     sliding_time: float = Field(6e-3, ge=0)
+
+    @model_validator(mode="after")
+    def _one_target(self):
+        if self.normal_force > 0 and self.mean_pressure > 0:
+            raise ValueError("give normal_force or mean_pressure, not both")
+        return self
 
 
 class Solver(_Section):

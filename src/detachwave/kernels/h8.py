@@ -64,7 +64,7 @@ def _accumulate(s, u, v, n, bx, by, bz, s0, s1, s2, s3):
             s[24] + s2 * ux, s[25] + s2 * uy, s[26] + s2 * uz, s[27] + s3 * ux, s[28] + s3 * uy, s[29] + s3 * uz)
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, inline="always", fastmath=_FM)
 def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta):
     """Stress and hourglass resultants of element e (scalar-in, scalar-out, inlined).
 
@@ -144,7 +144,7 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
             q0x, q0y, q0z, q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, J, psi, e_hg, power)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FM)
 def node_force(e, a, B, r, s0, s1, s2, s3):
     """Force (N) on local node a of element e from the resultants ``r`` of :func:`h8_element`;
     s0..s3 = HG[:, a] (passed as literals so that the compiler folds them)."""
@@ -155,17 +155,39 @@ def node_force(e, a, B, r, s0, s1, s2, s3):
     return fx, fy, fz
 
 
-@njit(cache=True, inline="always")
-def _add(f, n, fn):
-    f[n, 0] += fn[0]
-    f[n, 1] += fn[1]
-    f[n, 2] += fn[2]
+CHUNK = 256         # elements per call of :func:`element_block`
+
+
+@njit(cache=True, fastmath=_FM)
+def element_block(e0, e1, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+                  fe, offset, J_el, e_strain, e_hg, e_vd):
+    """Elements e0 <= e < e1 into ``fe[e - offset]`` (8, 3) (N); fills ``J_el[e]``, ``e_strain[e]``,
+    ``e_hg[e]`` (when ``with_energy``), accumulates ``e_vd[e]`` += viscous work (J).
+
+    Both assemblies call this one compiled function, so their element forces are the same bits.
+    """
+    for e in range(e0, e1):
+        r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
+        k = e - offset
+        fe[k, 0, 0], fe[k, 0, 1], fe[k, 0, 2] = node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0)
+        fe[k, 1, 0], fe[k, 1, 1], fe[k, 1, 2] = node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0)
+        fe[k, 2, 0], fe[k, 2, 1], fe[k, 2, 2] = node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0)
+        fe[k, 3, 0], fe[k, 3, 1], fe[k, 3, 2] = node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0)
+        fe[k, 4, 0], fe[k, 4, 1], fe[k, 4, 2] = node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0)
+        fe[k, 5, 0], fe[k, 5, 1], fe[k, 5, 2] = node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0)
+        fe[k, 6, 0], fe[k, 6, 1], fe[k, 6, 2] = node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0)
+        fe[k, 7, 0], fe[k, 7, 1], fe[k, 7, 2] = node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0)
+        J_el[e] = r[21]
+        e_vd[e] += r[24] * dt
+        if with_energy:
+            e_strain[e] = r[22]
+            e_hg[e] = r[23]
 
 
 @njit(cache=True, parallel=True)
 def element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
                    fe, J_el, e_strain, e_hg, e_vd):
-    """Parallel element pass.
+    """Parallel element pass (chunks of :data:`CHUNK` elements).
 
     Parameters
     ----------
@@ -181,44 +203,31 @@ def element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta
     Fills ``fe`` (n_el, 8, 3) element nodal forces (N), ``J_el`` (n_el,) det F and, when
     ``with_energy``, ``e_strain``/``e_hg`` (n_el,) (J); accumulates ``e_vd`` += viscous work (J).
     """
-    for e in prange(conn.shape[0]):
-        r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
-        fe[e, 0, 0], fe[e, 0, 1], fe[e, 0, 2] = node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0)
-        fe[e, 1, 0], fe[e, 1, 1], fe[e, 1, 2] = node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0)
-        fe[e, 2, 0], fe[e, 2, 1], fe[e, 2, 2] = node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0)
-        fe[e, 3, 0], fe[e, 3, 1], fe[e, 3, 2] = node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0)
-        fe[e, 4, 0], fe[e, 4, 1], fe[e, 4, 2] = node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0)
-        fe[e, 5, 0], fe[e, 5, 1], fe[e, 5, 2] = node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0)
-        fe[e, 6, 0], fe[e, 6, 1], fe[e, 6, 2] = node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0)
-        fe[e, 7, 0], fe[e, 7, 1], fe[e, 7, 2] = node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0)
-        J_el[e] = r[21]
-        e_vd[e] += r[24] * dt
-        if with_energy:
-            e_strain[e] = r[22]
-            e_hg[e] = r[23]
+    ne = conn.shape[0]
+    for c in prange((ne + CHUNK - 1) // CHUNK):
+        element_block(c * CHUNK, min(ne, (c + 1) * CHUNK), u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd,
+                      b1, b2, beta, dt, with_energy, fe, 0, J_el, e_strain, e_hg, e_vd)
 
 
 @njit(cache=True)
 def element_forces_scatter(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
                            f_int, J_el, e_strain, e_hg, e_vd):
-    """Serial twin of :func:`element_forces` + gather: scatters straight into ``f_int``
-    (n_nodes, 3), zeroed first, in ascending element order (bit-identical to the gather)."""
+    """Serial twin of :func:`element_forces` + gather: each chunk's element forces go through a
+    small buffer and are scattered into ``f_int`` (n_nodes, 3), zeroed first, in ascending element
+    order (bit-identical to the gather)."""
     f_int[:] = 0.0
-    for e in range(conn.shape[0]):
-        r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
-        _add(f_int, conn[e, 0], node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0))
-        _add(f_int, conn[e, 1], node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0))
-        _add(f_int, conn[e, 2], node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0))
-        _add(f_int, conn[e, 3], node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0))
-        _add(f_int, conn[e, 4], node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0))
-        _add(f_int, conn[e, 5], node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0))
-        _add(f_int, conn[e, 6], node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0))
-        _add(f_int, conn[e, 7], node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0))
-        J_el[e] = r[21]
-        e_vd[e] += r[24] * dt
-        if with_energy:
-            e_strain[e] = r[22]
-            e_hg[e] = r[23]
+    ne = conn.shape[0]
+    buf = np.empty((CHUNK, 8, 3))
+    for e0 in range(0, ne, CHUNK):
+        e1 = min(ne, e0 + CHUNK)
+        element_block(e0, e1, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+                      buf, e0, J_el, e_strain, e_hg, e_vd)
+        for e in range(e0, e1):
+            for a in range(8):
+                n = conn[e, a]
+                f_int[n, 0] += buf[e - e0, a, 0]
+                f_int[n, 1] += buf[e - e0, a, 1]
+                f_int[n, 2] += buf[e - e0, a, 2]
 
 
 def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, beta=0.0):

@@ -232,12 +232,15 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
     prepare_folder(out_dir, overwrite, resume)
     set_threads(config.solver.threads)
     target = None
-    if config.loading.normal_force > 0 and not resume:
+    ld = config.loading
+    if (ld.normal_force > 0 or ld.mean_pressure > 0) and not resume:
         from detachwave.run.target_load import depth_for_force, replace_loading
-        depth, force, tries = depth_for_force(config)
-        target = dict(normal_force_target=config.loading.normal_force, normal_force_reached=force,
-                      normal_force_tries=tries, indentation_depth_found=depth)
-        config = config.model_copy(update={"loading": replace_loading(config, depth, config.loading.normal_force)})
+        depth, reached, tries = depth_for_force(config)
+        name = "mean_pressure" if ld.mean_pressure > 0 else "normal_force"
+        target = {f"{name}_target": getattr(ld, name), f"{name}_reached": reached,
+                  "load_control_tries": tries, "indentation_depth_found": depth}
+        config = config.model_copy(update={"loading": replace_loading(config, depth, ld.normal_force,
+                                                                        ld.mean_pressure)})
     setup = build(config)
     run = Run(setup, out_dir, resume=resume)
     if target:
