@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     _register_all()
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        app(argv, standalone_mode=False)
+        rc = app(argv, standalone_mode=False)      # typer.Exit(n) comes back as n here
     except UserInputError as err:
         if _DEBUG or "--debug" in argv:
             raise
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(err, click.exceptions.Abort):
             return 130
         raise
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":

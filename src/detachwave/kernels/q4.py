@@ -46,9 +46,10 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
 
     Returns
     -------
-    tuple of 12 floats: f0x, f0y, f1x, f1y, f2x, f2y, f3x, f3y (N/m), det F, strain energy (J/m),
-    hourglass energy (J/m), viscous power (W/m) of the bulk viscosity and of the stiffness-
-    proportional damping sigma_d = beta (2 mu dev D + K tr D I), D = sym(dF/dt F^-1). Forces are zero when det F <= 0 (or NaN).
+    tuple of 20 floats: the nodal internal forces f0x, f0y, ..., f3y (N/m), their viscous parts
+    (bulk viscosity and the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I),
+    D = sym(dF/dt F^-1), also on the hourglass modes) in the same order, det F, strain energy (J/m),
+    hourglass energy (J/m), viscous power at v_{n-1/2} (W/m). Forces are zero when det F <= 0 (or NaN).
     """
     F11 = F12 = F21 = F22 = 0.0
     L11 = L12 = L21 = L22 = 0.0
@@ -75,7 +76,8 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
         w2 += g * v[n, 1]
     J = F11 * F22 - F12 * F21
     if not J > 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, J, 0.0, 0.0, 0.0
+        z = 0.0
+        return z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, J, z, z, z
     c = inv_cbrt(J)
     jm23 = c * c
     b11 = F11 * F11 + F12 * F12
@@ -100,27 +102,43 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     t12 = mu * jm23 * b12 + J * s12
     power = (sig_v * trD + s11 * D11 + s22 * D22 + 2.0 * s12 * D12) * J * A0[e]
     iJ = A0[e] * iJ1
-    P11 = (t11 * F22 - t12 * F12) * iJ          # A0 * P = A0 * tau F^-T
+    # viscous Kirchhoff stress (bulk viscosity + Kelvin-Voigt), kept apart to book its work exactly
+    v11 = J * (sig_v + s11)
+    v22 = J * (sig_v + s22)
+    v12 = J * s12
+    V11 = (v11 * F22 - v12 * F12) * iJ          # A0 * P_v = A0 * tau_v F^-T
+    V12 = (v12 * F11 - v11 * F21) * iJ
+    V21 = (v12 * F22 - v22 * F12) * iJ
+    V22 = (v22 * F11 - v12 * F21) * iJ
+    P11 = (t11 * F22 - t12 * F12) * iJ          # A0 * P = A0 * tau F^-T (elastic + viscous)
     P12 = (t12 * F11 - t11 * F21) * iJ
     P21 = (t12 * F22 - t22 * F12) * iJ
     P22 = (t22 * F11 - t12 * F21) * iJ
     kh = k_hg[e]
-    g0, g1, g2, g3 = kh * gamma[e, 0], kh * gamma[e, 1], kh * gamma[e, 2], kh * gamma[e, 3]
     power += beta * kh * (w1 * w1 + w2 * w2)     # the same Kelvin-Voigt damping on the hourglass modes
     psi_hg = 0.5 * kh * (q1 * q1 + q2 * q2)
-    q1 += beta * w1
-    q2 += beta * w2
+    h1 = kh * (q1 + beta * w1)
+    h2 = kh * (q2 + beta * w2)
+    d1 = kh * beta * w1
+    d2 = kh * beta * w2
+    g0, g1, g2, g3 = gamma[e, 0], gamma[e, 1], gamma[e, 2], gamma[e, 3]
+    b0x, b1x, b2x, b3x = B[e, 0, 0], B[e, 0, 1], B[e, 0, 2], B[e, 0, 3]
+    b0y, b1y, b2y, b3y = B[e, 1, 0], B[e, 1, 1], B[e, 1, 2], B[e, 1, 3]
     psi = A0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
-    return (P11 * B[e, 0, 0] + P12 * B[e, 1, 0] + g0 * q1, P21 * B[e, 0, 0] + P22 * B[e, 1, 0] + g0 * q2,
-            P11 * B[e, 0, 1] + P12 * B[e, 1, 1] + g1 * q1, P21 * B[e, 0, 1] + P22 * B[e, 1, 1] + g1 * q2,
-            P11 * B[e, 0, 2] + P12 * B[e, 1, 2] + g2 * q1, P21 * B[e, 0, 2] + P22 * B[e, 1, 2] + g2 * q2,
-            P11 * B[e, 0, 3] + P12 * B[e, 1, 3] + g3 * q1, P21 * B[e, 0, 3] + P22 * B[e, 1, 3] + g3 * q2,
+    return (P11 * b0x + P12 * b0y + g0 * h1, P21 * b0x + P22 * b0y + g0 * h2,
+            P11 * b1x + P12 * b1y + g1 * h1, P21 * b1x + P22 * b1y + g1 * h2,
+            P11 * b2x + P12 * b2y + g2 * h1, P21 * b2x + P22 * b2y + g2 * h2,
+            P11 * b3x + P12 * b3y + g3 * h1, P21 * b3x + P22 * b3y + g3 * h2,
+            V11 * b0x + V12 * b0y + g0 * d1, V21 * b0x + V22 * b0y + g0 * d2,
+            V11 * b1x + V12 * b1y + g1 * d1, V21 * b1x + V22 * b1y + g1 * d2,
+            V11 * b2x + V12 * b2y + g2 * d1, V21 * b2x + V22 * b2y + g2 * d2,
+            V11 * b3x + V12 * b3y + g3 * d1, V21 * b3x + V22 * b3y + g3 * d2,
             J, psi, psi_hg, power)
 
 
 @njit(cache=True, parallel=True)
 def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                   fe, J_el, e_strain, e_hg, e_vd):
+                   fe, fe_v, J_el, e_strain, e_hg, e_vd):
     """Parallel element pass.
 
     Parameters
@@ -134,26 +152,31 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
         Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), stiffness-
         proportional damping time (s), step (s).
 
-    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``J_el`` (n_el,) det F, and when
+    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``fe_v`` (n_el, 4, 2) their viscous
+    part, ``J_el`` (n_el,) det F, and when
     ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m); accumulates ``e_vd`` += viscous work (J/m).
     """
     for e in prange(conn.shape[0]):
         r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
         fe[e, 0, 0], fe[e, 0, 1], fe[e, 1, 0], fe[e, 1, 1] = r[0], r[1], r[2], r[3]
         fe[e, 2, 0], fe[e, 2, 1], fe[e, 3, 0], fe[e, 3, 1] = r[4], r[5], r[6], r[7]
-        J_el[e] = r[8]
-        e_vd[e] += r[11] * dt
+        fe_v[e, 0, 0], fe_v[e, 0, 1], fe_v[e, 1, 0], fe_v[e, 1, 1] = r[8], r[9], r[10], r[11]
+        fe_v[e, 2, 0], fe_v[e, 2, 1], fe_v[e, 3, 0], fe_v[e, 3, 1] = r[12], r[13], r[14], r[15]
+        J_el[e] = r[16]
+        e_vd[e] += r[19] * dt
         if with_energy:
-            e_strain[e] = r[9]
-            e_hg[e] = r[10]
+            e_strain[e] = r[17]
+            e_hg[e] = r[18]
 
 
 @njit(cache=True)
 def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                           f_int, J_el, e_strain, e_hg, e_vd):
+                           f_int, f_vis, J_el, e_strain, e_hg, e_vd):
     """Serial twin of :func:`element_forces` + :func:`gather`: scatters straight into ``f_int``
-    (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the gather)."""
+    and its viscous part ``f_vis`` (n_nodes, 2), zeroed first, in ascending element order
+    (bit-identical to the gather)."""
     f_int[:] = 0.0
+    f_vis[:] = 0.0
     for e in range(conn.shape[0]):
         r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
         n0, n1, n2, n3 = conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3]
@@ -165,11 +188,19 @@ def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd
         f_int[n2, 1] += r[5]
         f_int[n3, 0] += r[6]
         f_int[n3, 1] += r[7]
-        J_el[e] = r[8]
-        e_vd[e] += r[11] * dt
+        f_vis[n0, 0] += r[8]
+        f_vis[n0, 1] += r[9]
+        f_vis[n1, 0] += r[10]
+        f_vis[n1, 1] += r[11]
+        f_vis[n2, 0] += r[12]
+        f_vis[n2, 1] += r[13]
+        f_vis[n3, 0] += r[14]
+        f_vis[n3, 1] += r[15]
+        J_el[e] = r[16]
+        e_vd[e] += r[19] * dt
         if with_energy:
-            e_strain[e] = r[9]
-            e_hg[e] = r[10]
+            e_strain[e] = r[17]
+            e_hg[e] = r[18]
 
 
 @njit(cache=True, parallel=True)

@@ -130,6 +130,6 @@ def contact_node(y_now, vx_trial, vy_trial, vs, m, dt, dt_avg, mu_s, mu_k, decay
     T = -m * w / dt_avg
     if abs(T) <= mu_s * N:
         return vs, vy, 1, N, T
-    mu = mu_k + (mu_s - mu_k) * np.exp(-decay * abs(w))
+    mu = mu_k if decay == 0 else mu_k + (mu_s - mu_k) * np.exp(-decay * abs(w))
     T = -np.sign(w) * mu * N
     return vx_trial + T * dt_avg / m, vy, 2, N, T

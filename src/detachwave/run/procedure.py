@@ -143,13 +143,13 @@ class Run:
         ig, setup = self.setup.integrator, self.setup
         s = self.last
         if not np.isfinite(s["ETOTAL"]):
-            return "unstable: NaN in the state"
+            return f"unstable: NaN in the state {self.where()}"
         drift = abs(s["ETOTAL"])
         # energies below ~1e-9 of mu * width^2 (J/m) are round-off: no balance check there
         floor = 1e-9 * setup.model.material.shear_modulus * setup.config.geometry.width ** 2
         if drift > setup.config.solver.energy_error_limit * max(self.e_scale, floor):
             return (f"unstable: energy balance broken (|ETOTAL| = {drift:.3g} J/m against "
-                    f"max(ALLWK, ALLKE + ALLIE) = {self.e_scale:.3g} J/m)")
+                    f"max(ALLWK, ALLKE + ALLIE) = {self.e_scale:.3g} J/m) {self.where()}")
         if self.sample.min_dx <= 0 and self.fold_time is None:
             node = setup.bottom[self.sample.fold_at]
             self.fold_time = ig.time
@@ -157,6 +157,18 @@ class Run:
         if ig.time >= setup.schedule.end * (1 - 1e-12):
             return "completed"
         return None
+
+    def where(self) -> str:
+        """When and where a blow-up is: the element whose nodes move fastest, and the likely cause."""
+        ig, mesh = self.setup.integrator, self.setup.mesh
+        speed = np.nan_to_num(np.linalg.norm(ig.v, axis=1), nan=np.inf)
+        e = int(np.argmax(speed[mesh.elements].max(axis=1)))
+        xc = np.nan_to_num(mesh.nodes[mesh.elements[e]] + ig.u[mesh.elements[e]]).mean(axis=0)
+        forced = self.setup.config.solver.time_step > 0
+        cause = ("the forced time step is above the stable one (solver.time_step with force_time_step)" if forced
+                 else "the time step (lower solver.safety_factor), the mesh or the loading rate")
+        return (f"at t = {ig.time * 1e3:.4f} ms, fastest at element {e}, position ({xc[0] * 1e3:.2f}, "
+                f"{xc[1] * 1e3:.2f}) mm; likely cause: {cause}")
 
     def inversion_message(self) -> str:
         ig, mesh = self.setup.integrator, self.setup.mesh

@@ -35,3 +35,10 @@ def test_invalid_value_names_the_key(capsys, tmp_path):
 def test_verify_passes(capsys):
     assert main(["verify"]) == 0
     assert "FAILED" not in capsys.readouterr().out
+
+
+def test_exit_code_of_a_command_reaches_the_shell(monkeypatch):
+    """typer.Exit(n) inside a command must come out of main() as n (e.g. 3: the run went unstable)."""
+    import detachwave.verification as ver
+    monkeypatch.setattr(ver, "CHECKS", (lambda: ("always fails", 1.0, 2.0, 1e-3),))
+    assert main(["verify"]) == 1
