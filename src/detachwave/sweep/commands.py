@@ -22,7 +22,7 @@ def _print_outcome(outcome) -> None:
 
 def register(app: typer.Typer) -> None:
     @app.command()
-    def sweep(spec: Path = typer.Argument(..., help="Sweep file (TOML: base, mode, replicates, [axes])."),
+    def sweep(spec: Path = typer.Argument(..., help="Sweep file (TOML: base, mode, replicates, axes), or a packaged one by name."),
               out: Path = typer.Option(..., "-o", "--out", help="Sweep folder (created; reused to resume)."),
               scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                       help="Address of a running dask scheduler, e.g. tcp://host:8786."),

@@ -24,7 +24,8 @@ from detachwave.sweep.worker import THREAD_ENV, run_point
 
 @dataclass
 class SweepOutcome:
-    """Counts of a sweep call and the folder it wrote."""
+    """Counts of a sweep call and the folder it wrote. ``failed`` counts every failed point of
+    the plan (earlier ones included); ``failed_ids`` lists those that failed in this call."""
 
     out_dir: Path
     total: int
@@ -63,8 +64,10 @@ def dask_client(scheduler: str | None = None, workers: int | None = None):
     if workers is not None and workers < 1:
         raise UserInputError(f"--workers {workers}: give at least 1 worker")
     n = workers or default_workers()
+    # no dashboard; the scheduler's small HTTP server (health, metrics) on a free port, not 8787
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=dict(THREAD_ENV),
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                      silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 
@@ -165,6 +168,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, scheduler: str | None = N
     """
     from detachwave.sweep.collect import collect
 
+    if scheduler and workers:
+        raise UserInputError("--workers sizes a local cluster; with --scheduler the cluster "
+                             "is sized where it was started (e.g. SLURMCluster.scale)")
     out_dir = Path(out_dir)
     points = prepare(spec, out_dir)
     todo, kept = to_run(points, out_dir, retry_failed)

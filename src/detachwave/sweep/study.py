@@ -22,7 +22,8 @@ IGNORED = ("solver.threads",)       # parameters that cannot change the physics
 @dataclass(frozen=True)
 class SliceFits:
     """The fits against ``x`` over one slice of the sweep (its ``points``), by quantity name:
-    'forward_speed', 'frequency', 'c_R', 'c_s', 'c_p'."""
+    'forward_speed', 'frequency' (scratch-point detachment events), 'front_frequency' (forward
+    fronts crossing the scratch point), 'c_R', 'c_s', 'c_p'."""
 
     x: str
     points: tuple[str, ...]
@@ -70,7 +71,8 @@ def slice_fits(rows: pd.DataFrame, fronts: pd.DataFrame, x: str, *, n_boot: int 
     """All fits of one slice (see :class:`SliceFits`)."""
     options = dict(n_boot=n_boot, seed=seed)
     fits = {"forward_speed": _speed_fit(rows, fronts, x, **options),
-            "frequency": _frequency_fit(rows, x, frequency, **options)}
+            "frequency": _frequency_fit(rows, x, frequency, **options),
+            "front_frequency": _frequency_fit(rows, x, "front_frequency", **options)}
     for name, column in WAVE_SPEEDS.items():
         groups = groups_from_table(rows, x, column, "point")
         fits[name] = bootstrap_power_law(groups, **options)
