@@ -46,6 +46,9 @@ def _reference_slopes(ax, ds: xr.Dataset) -> None:
     t0, t1 = ax.get_ylim()
     d = substrate_direction(ds)
     t_anchor, x_anchor = t0 + 0.15 * (t1 - t0), x0 + (0.9 if d > 0 else 0.1) * (x1 - x0)
+    t_slide = ds.attrs.get("sliding_start_time")          # s: draw the slopes where the fronts are
+    if t_slide is not None and t0 < 1e3 * float(t_slide) < t1 - 0.3 * (t1 - t0):
+        t_anchor = 1e3 * float(t_slide) + 0.05 * (t1 - t0)
     span = 0.8 * (x1 - x0)
     for name, label, colour in SPEED_STYLES:
         c = ds.attrs.get(name)
