@@ -33,7 +33,8 @@ class Model3D:
     volume : (n_el,) reference volumes (m^3)
     hX : (n_el, 4, 3) hourglass projections sum_A HG[c, A] X[A, J] (m)
     k_hg : (n_el,) hourglass stiffness (N/m)
-    length : (n_el,) characteristic length, volume / largest face area (m)
+    length : (n_el,) characteristic length 1 / sqrt(2 B:B) (m): h / sqrt(3) for a cube of side h,
+        the thickness of a thin brick (see :func:`h8_geometry`)
     mass : (n_nodes,) lumped (row-sum) nodal mass (kg)
     node_ptr, node_slot : CSR lists of each node's element slots (e * 8 + a)
     """
@@ -86,7 +87,13 @@ def face_areas(x: np.ndarray) -> np.ndarray:
 def h8_geometry(nodes: np.ndarray, elements: np.ndarray):
     """Uniform gradients B (ne, 3, 8), volumes (ne,), hourglass projections hX (ne, 4, 3) and
     characteristic lengths (ne,). int dN/dX dV = int adj(J) dN/dxi dxi is a polynomial of degree
-    <= 3 in each parent coordinate, so the 2x2x2 Gauss rule is exact."""
+    <= 3 in each parent coordinate, so the 2x2x2 Gauss rule is exact.
+
+    The characteristic length is ``L = 1 / sqrt(2 B:B)``, i.e. 1 / sqrt(1/a^2 + 1/b^2 + 1/c^2) for an
+    a x b x c brick: its uniform dilatation mode u_A = (xi_A a, eta_A b, zeta_A c)/2 has the element's
+    highest frequency, ~ 2 c_p / L for K >> mu, so L / c_p bounds the stable step (volume / largest
+    face area, = h for a cube, overestimates it by up to sqrt(3) at K/mu = 20: measured unstable).
+    """
     x = nodes[elements]                                                # (ne, 8, 3)
     integral = np.zeros((x.shape[0], 3, 8))
     volume = np.zeros(x.shape[0])
@@ -101,7 +108,7 @@ def h8_geometry(nodes: np.ndarray, elements: np.ndarray):
                 volume += det
     B = integral / volume[:, None, None]
     hX = np.einsum("ca,eaj->ecj", HG, x)
-    return B, volume, hX, volume / face_areas(x).max(axis=1)
+    return B, volume, hX, 1.0 / np.sqrt(2.0 * np.einsum("eja,eja->e", B, B))
 
 
 def lumped_mass_h8(nodes: np.ndarray, elements: np.ndarray, density: float) -> np.ndarray:

@@ -112,6 +112,9 @@ class Solver(_Section):
 class Output(_Section):
     frame_interval: float = Field(1e-6, gt=0)
     kymograph_spacing: float = Field(1e-4, gt=0)
+    contact_tolerance: float = Field(0.05, ge=0, lt=1.0)
+    contact_map_interval: float = Field(2.0e-5, ge=0)
+    contact_map_spacing: float = Field(2.0e-4, gt=0)
     fields_interval: float = Field(0.0, ge=0)
     checkpoint_interval: float = Field(300.0, ge=0)
     flush_frames: int = Field(200, ge=1)

@@ -1,5 +1,6 @@
-"""The explicit integrator of an H8 model: the 2D :class:`~detachwave.integrate.explicit.Explicit`
-with three components per node, the H8 kernels and contact against the plane z = 0.
+"""The explicit integrator of an H8 model: the public interface of the 2D
+:class:`~detachwave.integrate.explicit.Explicit` with three components per node, the H8 kernels and
+contact against the plane z = 0 (its own accumulator layout, so the 2D integrator may evolve).
 
 State (float64, SI): ``u``, ``v``, ``vn`` (n_nodes, 3), ``clock`` = [t, dt, dt_prev, step], ``acc``
 (:mod:`detachwave.kernels.step3d`), contact ``status`` (n_c,), ``f_n`` (n_c,), ``f_t`` (n_c, 2) (N),
@@ -10,12 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from detachwave.integrate.explicit import ContactSpec, Explicit, Prescribed
+from detachwave.integrate.explicit import ContactSpec, Prescribed
 from detachwave.kernels import step3d as K
-from detachwave.model3d import Model3D, face_areas
+from detachwave.kernels.surface import energy_sums
+from detachwave.model3d import Model3D, h8_geometry
 
 
-class Explicit3D(Explicit):
+class Explicit3D:
     """Central-difference integrator of one H8 model with its constraints (energies in J)."""
 
     STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd")
@@ -75,18 +77,46 @@ class Explicit3D(Explicit):
                          self.status, self.f_n, self.f_t, self.par, self.acc)
 
     @property
+    def time(self) -> float:
+        return float(self.clock[0])
+
+    @property
+    def dt(self) -> float:
+        return float(self.clock[1])
+
+    @property
+    def steps(self) -> int:
+        return int(self.clock[3])
+
+    def set_time_step(self, dt: float) -> None:
+        self.clock[1] = dt
+
+    def energies(self) -> dict[str, float]:
+        """Energies (J) at the start of the last step, t_n = time - dt_prev (Abaqus names); kinetic
+        0.5 m v_{n-1/2}.v_{n+1/2}, works without the halves booked over the step ahead."""
+        ke, es, ae, vd = energy_sums(self.model.mass, self.v, self.vn, self.e_strain, self.e_hg, self.e_vd)
+        vd += float(self.acc[K.A_VD_DAMP])
+        fd = float(self.acc[K.A_FD] - self.acc[K.A_FD_AHEAD])
+        wk = float(self.acc[K.A_WK] - self.acc[K.A_WK_AHEAD])
+        return {"ALLKE": ke, "ALLIE": es + ae, "ALLAE": ae, "ALLVD": vd, "ALLFD": fd, "ALLWK": wk,
+                "ETOTAL": ke + es + ae + vd + fd - wk}
+
+    def energy_time(self) -> float:
+        return float(self.clock[0] - self.clock[2])
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.STATE}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        for name in self.STATE:
+            getattr(self, name)[...] = arrays[name]
+
+    @property
     def tangential_force(self) -> tuple[float, float]:
         """Sum of the friction forces on the elastomer (N) along x and y."""
         return float(self.acc[K.A_FT]), float(self.acc[K.A_FTY])
 
     def current_stable_step(self, b1: float) -> float:
-        """Stable step of the deformed mesh (s): min V(x) / max face area(x) / c_d (sqrt(1 + b1^2) - b1)."""
-        xe = (self.model.mesh.nodes + self.u)[self.model.mesh.elements]
-        volume = self.model.volume * np.abs(self._jacobians())
-        length = np.min(volume / face_areas(xe).max(axis=1))
-        return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))
-
-    def _jacobians(self) -> np.ndarray:
-        """det F per element at u_n from the uniform gradient (1)."""
-        F = np.eye(3) + np.einsum("eai,eja->eij", self.u[self.model.mesh.elements], self.model.B)
-        return np.linalg.det(F)
+        """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1), L_e = 1/sqrt(2 B:B)."""
+        _, _, _, length = h8_geometry(self.model.mesh.nodes + self.u, self.model.mesh.elements)
+        return float(length.min() / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))

@@ -54,14 +54,17 @@ def _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33):
 
 @njit(cache=True, inline="always", fastmath=_FM)
 def _accumulate(s, u, v, n, bx, by, bz, s0, s1, s2, s3):
-    """s + node n's contributions to H = du/dX, L = dv/dX (row-major) and HG_c . u (c-major)."""
+    """s + node n's contributions to H = du/dX, L = dv/dX (row-major), HG_c . u and HG_c . v
+    (c-major): 42 sums."""
     ux, uy, uz = u[n, 0], u[n, 1], u[n, 2]
     vx, vy, vz = v[n, 0], v[n, 1], v[n, 2]
     return (s[0] + ux * bx, s[1] + ux * by, s[2] + ux * bz, s[3] + uy * bx, s[4] + uy * by, s[5] + uy * bz,
             s[6] + uz * bx, s[7] + uz * by, s[8] + uz * bz, s[9] + vx * bx, s[10] + vx * by, s[11] + vx * bz,
             s[12] + vy * bx, s[13] + vy * by, s[14] + vy * bz, s[15] + vz * bx, s[16] + vz * by, s[17] + vz * bz,
             s[18] + s0 * ux, s[19] + s0 * uy, s[20] + s0 * uz, s[21] + s1 * ux, s[22] + s1 * uy, s[23] + s1 * uz,
-            s[24] + s2 * ux, s[25] + s2 * uy, s[26] + s2 * uz, s[27] + s3 * ux, s[28] + s3 * uy, s[29] + s3 * uz)
+            s[24] + s2 * ux, s[25] + s2 * uy, s[26] + s2 * uz, s[27] + s3 * ux, s[28] + s3 * uy, s[29] + s3 * uz,
+            s[30] + s0 * vx, s[31] + s0 * vy, s[32] + s0 * vz, s[33] + s1 * vx, s[34] + s1 * vy, s[35] + s1 * vz,
+            s[36] + s2 * vx, s[37] + s2 * vy, s[38] + s2 * vz, s[39] + s3 * vx, s[40] + s3 * vy, s[41] + s3 * vz)
 
 
 @njit(cache=True, inline="always", fastmath=_FM)
@@ -72,11 +75,12 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
     -------
     tuple of 25 floats: M_iJ (9, row-major, N/m: V0 P - k q hX), k q_ci (12, c-major, N),
     det F, strain energy (J), hourglass energy (J), viscous power (W) of the bulk viscosity and the
-    stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I). All zero but det F when
+    stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I) (and beta k dq/dt on the
+    hourglass modes, as in 2D). All zero but det F when
     det F <= 0 (or NaN). Nodal forces follow from :func:`node_force`.
     """
-    s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     s = _accumulate(s, u, v, conn[e, 0], B[e, 0, 0], B[e, 1, 0], B[e, 2, 0], 1.0, 1.0, 1.0, -1.0)
     s = _accumulate(s, u, v, conn[e, 1], B[e, 0, 1], B[e, 1, 1], B[e, 2, 1], 1.0, -1.0, -1.0, 1.0)
     s = _accumulate(s, u, v, conn[e, 2], B[e, 0, 2], B[e, 1, 2], B[e, 2, 2], -1.0, -1.0, 1.0, -1.0)
@@ -86,7 +90,8 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
     s = _accumulate(s, u, v, conn[e, 6], B[e, 0, 6], B[e, 1, 6], B[e, 2, 6], 1.0, 1.0, 1.0, 1.0)
     s = _accumulate(s, u, v, conn[e, 7], B[e, 0, 7], B[e, 1, 7], B[e, 2, 7], 1.0, -1.0, -1.0, -1.0)
     (H11, H12, H13, H21, H22, H23, H31, H32, H33, L11, L12, L13, L21, L22, L23, L31, L32, L33,
-     a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z) = s
+     a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z,
+     w0x, w0y, w0z, w1x, w1y, w1z, w2x, w2y, w2z, w3x, w3y, w3z) = s
     (F11, F12, F13, F21, F22, F23, F31, F32, F33,
      C11, C12, C13, C21, C22, C23, C31, C32, C33, J) = _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33)
     if not J > 0.0:
@@ -133,6 +138,15 @@ def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
     q3x, q3y, q3z = a3x - (h3x * H11 + h3y * H12 + h3z * H13), a3y - (h3x * H21 + h3y * H22 + h3z * H23), a3z - (h3x * H31 + h3y * H32 + h3z * H33)
     e_hg = 0.5 * kh * (q0x * q0x + q0y * q0y + q0z * q0z + q1x * q1x + q1y * q1y + q1z * q1z
                        + q2x * q2x + q2y * q2y + q2z * q2z + q3x * q3x + q3y * q3y + q3z * q3z)
+    if beta != 0.0:         # the same Kelvin-Voigt damping on the hourglass modes: q += beta dq/dt
+        w0x, w0y, w0z = w0x - (h0x * L11 + h0y * L12 + h0z * L13), w0y - (h0x * L21 + h0y * L22 + h0z * L23), w0z - (h0x * L31 + h0y * L32 + h0z * L33)
+        w1x, w1y, w1z = w1x - (h1x * L11 + h1y * L12 + h1z * L13), w1y - (h1x * L21 + h1y * L22 + h1z * L23), w1z - (h1x * L31 + h1y * L32 + h1z * L33)
+        w2x, w2y, w2z = w2x - (h2x * L11 + h2y * L12 + h2z * L13), w2y - (h2x * L21 + h2y * L22 + h2z * L23), w2z - (h2x * L31 + h2y * L32 + h2z * L33)
+        w3x, w3y, w3z = w3x - (h3x * L11 + h3y * L12 + h3z * L13), w3y - (h3x * L21 + h3y * L22 + h3z * L23), w3z - (h3x * L31 + h3y * L32 + h3z * L33)
+        power += beta * kh * (w0x * w0x + w0y * w0y + w0z * w0z + w1x * w1x + w1y * w1y + w1z * w1z
+                              + w2x * w2x + w2y * w2y + w2z * w2z + w3x * w3x + w3y * w3y + w3z * w3z)
+        q0x, q0y, q0z, q1x, q1y, q1z = q0x + beta * w0x, q0y + beta * w0y, q0z + beta * w0z, q1x + beta * w1x, q1y + beta * w1y, q1z + beta * w1z
+        q2x, q2y, q2z, q3x, q3y, q3z = q2x + beta * w2x, q2y + beta * w2y, q2z + beta * w2z, q3x + beta * w3x, q3y + beta * w3y, q3z + beta * w3z
     q0x, q0y, q0z, q1x, q1y, q1z = kh * q0x, kh * q0y, kh * q0z, kh * q1x, kh * q1y, kh * q1z
     q2x, q2y, q2z, q3x, q3y, q3z = kh * q2x, kh * q2y, kh * q2z, kh * q3x, kh * q3y, kh * q3z
     psi = V0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
@@ -236,7 +250,7 @@ def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1,
     Per element: F = I + sum_A u_A B_A^T, P = tau F^-T from the pointwise
     :class:`~detachwave.material.NeoHookean` law plus the Cauchy viscous stress
     (sigma_v I + beta (2 mu dev D + K tr D I), D = sym(Fdot F^-1)) pulled back with J F^-T, and the
-    FB hourglass force k gamma_c (gamma_c . u) with gamma_cA = HG_cA - hX_cJ B_JA.
+    FB hourglass force k gamma_c (gamma_c . (u + beta v)) with gamma_cA = HG_cA - hX_cJ B_JA.
     """
     mu, K, rho = material.shear_modulus, material.bulk_modulus, material.density
     ue, ve = u[conn], v[conn]                                    # (ne, 8, 3)
@@ -252,7 +266,7 @@ def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1,
         sig_d = beta * (2 * mu * (D - trD / 3 * np.eye(3)) + K * trD * np.eye(3))
         P[e] = material.first_piola(F[e]) + J * (sig_v * np.eye(3) + sig_d) @ Finv.T
     gamma = HG[None] - np.einsum("ecj,eja->eca", hX, B)          # (ne, 4, 8)
-    q = np.einsum("eca,eai->eci", gamma, ue)
+    q = np.einsum("eca,eai->eci", gamma, ue) + beta * np.einsum("eca,eai->eci", gamma, ve)
     fe = V0[:, None, None] * np.einsum("eij,eja->eai", P, B) + \
         k_hg[:, None, None] * np.einsum("eca,eci->eai", gamma, q)
     f = np.zeros_like(u)

@@ -8,8 +8,8 @@ The same named sub-steps as the 2D loop (:mod:`detachwave.kernels.step`)::
     update      u_{n+1} = u_n + dt v_{n+1/2}
 
 The substrate moves along +x; friction is a vector in the plane (isotropic Coulomb). ``par`` and
-``acc`` use the 2D layout (the predictor, prescribed-displacement and update sub-steps are the 2D
-ones) with one more accumulator, ``A_FTY``, the tangential force along y.
+``acc`` follow the 2D layout of the first 2D release (own copies, so that the 2D loop can change
+without breaking this one) with one more accumulator, ``A_FTY``, the tangential force along y.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from numba import njit
 
 from detachwave.kernels.h8 import element_forces, element_forces_scatter
 from detachwave.kernels.q4 import gather
-from detachwave.kernels.step import _damping_work, _predict, _prescribe, _update, smooth_step
+from detachwave.kernels.step import amplitude, smooth_step
 
 # --- par indices (the 2D layout) ---
 P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
@@ -41,11 +41,60 @@ def substrate_velocity(par, t):
 
 
 @njit(cache=True)
+def _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha):
+    """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed."""
+    c0 = 1.0 - 0.5 * alpha * dt_avg
+    c1 = 1.0 / (1.0 + 0.5 * alpha * dt_avg)
+    for i in range(v.shape[0]):
+        inv_m = dt_avg / mass[i]
+        for d in range(v.shape[1]):
+            w = (c0 * v[i, d] + inv_m * (f_ext[i, d] - f_int[i, d])) * c1
+            if abs(w) < 1e-200:
+                w = 0.0
+            vn[i, d] = w
+
+
+@njit(cache=True)
+def _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t_next, dt, dt_prev, dt_avg, acc):
+    """Prescribed displacement u[pn, pd] = pscale * amplitude(t_next); books the reaction's work."""
+    for k in range(pn.shape[0]):
+        i, d = pn[k], pd[k]
+        target = pscale[k] * amplitude(pkind[k], pt0[k], pt1[k], t_next)
+        w = (target - u[i, d]) / dt
+        reaction = mass[i] * (w - vn[i, d]) / dt_avg
+        vn[i, d] = w
+        acc[A_WK] += reaction * 0.5 * (dt_prev * v[i, d] + dt * w)
+        acc[A_WK_AHEAD] += reaction * 0.5 * dt * w
+
+
+@njit(cache=True)
+def _update(u, v, vn, dt):
+    """u += dt vn, then swap v <-> vn so that v holds v_{n+1/2} and vn keeps v_{n-1/2}."""
+    for i in range(u.shape[0]):
+        for d in range(u.shape[1]):
+            w = vn[i, d]
+            u[i, d] += dt * w
+            vn[i, d] = v[i, d]
+            v[i, d] = w
+
+
+@njit(cache=True)
+def _damping_work(mass, v, vn, alpha, dt_avg):
+    s = 0.0
+    for i in range(v.shape[0]):
+        for d in range(v.shape[1]):
+            w = 0.5 * (v[i, d] + vn[i, d])
+            s += mass[i] * w * w
+    return alpha * s * dt_avg
+
+
+@njit(cache=True)
 def _friction(vn, i, m, fn, vs, dt_avg, mu_s, mu_k, decay):
     """Coulomb stick/slip of node i pressed with fn (N): fills vn[i, :2]; returns (status, ftx, fty).
 
     Stick when the force that keeps the node moving with the substrate is <= mu_s fn; else slip
-    with mu fn against the trial slip velocity w, mu = mu_k + (mu_s - mu_k) exp(-decay |w|).
+    with mu fn against the trial slip velocity w, mu = mu_k + (mu_s - mu_k) exp(-decay |w|) for
+    decay > 0 and mu = mu_k for decay = 0 (plain Coulomb; exp(-0 |w|) would give mu_s).
     """
     wx = vn[i, 0] - vs
     wy = vn[i, 1]
@@ -56,7 +105,7 @@ def _friction(vn, i, m, fn, vs, dt_avg, mu_s, mu_k, decay):
         vn[i, 1] = 0.0
         return 1, ftx, fty
     w = np.sqrt(wx * wx + wy * wy)
-    mu = mu_k + (mu_s - mu_k) * np.exp(-decay * w)
+    mu = mu_k + (mu_s - mu_k) * np.exp(-decay * w) if decay > 0.0 else mu_k
     ftx = -mu * fn * wx / w
     fty = -mu * fn * wy / w
     vn[i, 0] += ftx * dt_avg / m

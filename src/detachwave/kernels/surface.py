@@ -7,7 +7,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def sample_surface(X, u, status, bottom, grid, contact_out, gap_out):
+def sample_surface(X, u, status, bottom, grid, tol, contact_out, gap_out):
     """Contact fraction and gap of the lower surface on the kymograph grid (lab frame).
 
     Parameters
@@ -16,6 +16,8 @@ def sample_surface(X, u, status, bottom, grid, contact_out, gap_out):
     status : (n_b,) contact status of the bottom nodes (0 open, 1 stick, 2 slip)
     bottom : (n_b,) bottom node ids sorted along the surface
     grid : (n_x,) increasing sample positions (m)
+    tol : float
+        Gap (m) below which an open node counts as in contact (numerical micro-gaps); 0 = status only.
 
     Fills ``contact_out`` (n_x,) with the piecewise-linear interpolation of the nodes' contact
     indicator (0 outside the body) and ``gap_out`` (n_x,) with the height above the substrate (m;
@@ -27,6 +29,10 @@ def sample_surface(X, u, status, bottom, grid, contact_out, gap_out):
     segment index (a non-positive minimum means the surface folds onto itself).
     """
     nb = bottom.shape[0]
+    c = np.empty(nb)
+    for k in range(nb):
+        i = bottom[k]
+        c[k] = 1.0 if status[k] > 0 or X[i, 1] + u[i, 1] < tol else 0.0
     length = 0.0
     min_dx = np.inf
     k_min = -1
@@ -34,9 +40,7 @@ def sample_surface(X, u, status, bottom, grid, contact_out, gap_out):
         i, j = bottom[k], bottom[k + 1]
         dx = (X[j, 0] + u[j, 0]) - (X[i, 0] + u[i, 0])
         dy = (X[j, 1] + u[j, 1]) - (X[i, 1] + u[i, 1])
-        ci = 1.0 if status[k] > 0 else 0.0
-        cj = 1.0 if status[k + 1] > 0 else 0.0
-        length += np.sqrt(dx * dx + dy * dy) * 0.5 * (ci + cj)
+        length += np.sqrt(dx * dx + dy * dy) * 0.5 * (c[k] + c[k + 1])
         if dx < min_dx:
             min_dx = dx
             k_min = k
@@ -53,8 +57,8 @@ def sample_surface(X, u, status, bottom, grid, contact_out, gap_out):
         if xg < xi or xg > xj or xj <= xi:
             continue
         w = (xg - xi) / (xj - xi)
-        ci = 1.0 if status[k] > 0 else 0.0
-        cj = 1.0 if status[k + 1] > 0 else 0.0
+        ci = c[k]
+        cj = c[k + 1]
         yi = max(X[i, 1] + u[i, 1], 0.0) * (1.0 - ci)
         yj = max(X[j, 1] + u[j, 1], 0.0) * (1.0 - cj)
         contact_out[g] = (1.0 - w) * ci + w * cj

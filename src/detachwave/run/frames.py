@@ -33,11 +33,17 @@ class FrameSampler:
         self.gap = np.zeros(setup.grid.size)
         self.min_dx = np.inf
         self.fold_at = -1
+        self.tol = setup.config.output.contact_tolerance * setup.config.geometry.element_size_contact
+
+    def line_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(status, height above the substrate (m)) of the nodes along the kymograph line."""
+        s, ig = self.setup, self.setup.integrator
+        return ig.status, s.mesh.nodes[s.bottom, 1] + ig.u[s.bottom, 1]
 
     def __call__(self) -> dict:
         s, ig = self.setup, self.setup.integrator
         length, scratch, self.min_dx, self.fold_at = sample_surface(
-            s.mesh.nodes, ig.u, ig.status, s.bottom, s.grid, self.contact, self.gap)
+            s.mesh.nodes, ig.u, ig.status, s.bottom, s.grid, self.tol, self.contact, self.gap)
         scalars = ig.energies()
         scalars.update(
             contact_length=length,

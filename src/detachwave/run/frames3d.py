@@ -65,6 +65,11 @@ class FrameSampler3D:
     def centre_line_status(self) -> np.ndarray:
         return self.setup.integrator.status[self.line_k]
 
+    def line_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(status, height above the substrate (m)) of the centre-line nodes."""
+        ig = self.setup.integrator
+        return self.centre_line_status(), self.setup.mesh.nodes[self.line, 2] + ig.u[self.line, 2]
+
     def __call__(self) -> dict:
         s, ig = self.setup, self.setup.integrator
         X = s.mesh.nodes

@@ -21,9 +21,17 @@ from detachwave.errors import SimulationUnstable, UserInputError
 from detachwave.run import checkpoint
 from detachwave.run.frames import FrameSampler, has_detachment
 from detachwave.run.recorder import Recorder, open_result
-from detachwave.run.setup import Setup, build
+from detachwave.run.setup import Setup, build as build_2d
 
 RESULT = "result.nc"
+
+
+def build(config: Config) -> Setup:
+    """The setup of a 2D (half_disk, block) or 3D (hemisphere, block with depth) run."""
+    if config.geometry.dimension == 3:
+        from detachwave.run.setup3d import build3d
+        return build3d(config)
+    return build_2d(config)
 
 
 def git_hash() -> str:
@@ -44,9 +52,12 @@ def provenance(setup: Setup) -> dict:
         bulk_to_shear_ratio=mat.bulk_to_shear_ratio, density=mat.density,
         compressibility_input=next(k for k in ("poisson_ratio", "bulk_to_shear_ratio", "d1")
                                    if getattr(c.material, k) is not None),
-        sliding_velocity=c.loading.sliding_velocity, dimension=2, element="CPE4R-like Q4 (one point, FB hourglass)",
+        sliding_velocity=c.loading.sliding_velocity, dimension=setup.mesh.dim,
+        element=("C3D8R-like H8 (one point, FB hourglass)" if setup.mesh.dim == 3
+                 else "CPE4R-like Q4 (one point, FB hourglass)"),
         time_step=setup.integrator.dt, stable_time_step=setup.stable_step,
         stiffness_damping=setup.stiffness_damping, mesh_damping_ratio=c.solver.mesh_damping_ratio,
+        contact_gap_tolerance=c.output.contact_tolerance * c.geometry.element_size_contact,
         penalty_time_step=setup.penalty_step if np.isfinite(setup.penalty_step) else -1.0,
         n_elements=setup.mesh.n_elements, n_nodes=setup.mesh.n_nodes,
         min_jacobian_ratio=setup.quality["min_jacobian_ratio"], max_aspect_ratio=setup.quality["max_aspect_ratio"],
@@ -73,7 +84,11 @@ class Run:
 
     def __init__(self, setup: Setup, out_dir: Path, resume: bool = False):
         self.setup, self.out_dir = setup, Path(out_dir)
-        self.sample = FrameSampler(setup)
+        if setup.mesh.dim == 3:
+            from detachwave.run.frames3d import FrameSampler3D
+            self.sample = FrameSampler3D(setup)
+        else:
+            self.sample = FrameSampler(setup)
         self.frame_index = 0
         self.snapshots: dict[str, tuple[float, np.ndarray]] = {}
         self.recent = deque(maxlen=6)        # (time, f_n) of the last frames: "before the first wave"
@@ -104,11 +119,18 @@ class Run:
                 self.fields.entries = list(state["field_entries"])
                 self.next_field = state["next_field"]
             self.recorder = Recorder(path, setup.grid, {}, setup.config.output.flush_frames,
-                                     resume_frames=state["n_frames"])
+                                     dim=setup.mesh.dim, resume_frames=state["n_frames"])
             self.resumed = True
         else:
             (self.out_dir / "config.toml").write_text(to_toml(setup.config))
-            self.recorder = Recorder(path, setup.grid, provenance(setup), setup.config.output.flush_frames)
+            self.recorder = Recorder(path, setup.grid, provenance(setup), setup.config.output.flush_frames,
+                                     dim=setup.mesh.dim)
+        self.maps, self.next_map = None, 0.0
+        o = setup.config.output
+        if setup.mesh.dim == 3 and o.contact_map_interval > 0:
+            from detachwave.run.frames3d import ContactMapSampler, ContactMapSeries
+            self.maps = ContactMapSeries(self.recorder.file, ContactMapSampler(setup, o.contact_map_spacing))
+            self.next_map = self.maps.n_maps * o.contact_map_interval
 
     def next_frame_time(self) -> float:
         return self.frame_index * self.setup.config.output.frame_interval
@@ -119,6 +141,9 @@ class Run:
         self.e_scale = max(self.e_scale, abs(scalars["ALLWK"]), scalars["ALLKE"] + scalars["ALLIE"])
         self._snapshots()
         self.last = scalars
+        if self.maps is not None and self.setup.integrator.time >= self.next_map - 1e-12:
+            self.maps.append(self.setup.integrator.time)
+            self.next_map += self.setup.config.output.contact_map_interval
         if self.fields is not None and self.setup.integrator.time >= self.next_field * (1 - 1e-9):
             self.fields.write()
             self.next_field += self.setup.config.output.fields_interval
@@ -132,10 +157,9 @@ class Run:
         self.recent.append((t, ig.f_n.copy()))
         if "end_of_indentation" not in self.snapshots and t >= sched.slide_start:
             self.snapshots["end_of_indentation"] = (t, ig.f_n.copy())
-        bottom = self.setup.bottom
-        height = self.setup.mesh.nodes[bottom, 1] + ig.u[bottom, 1]
+        status, height = self.sample.line_state()
         min_gap = 0.2 * self.setup.config.geometry.element_size_contact
-        if t > sched.slide_start and has_detachment(ig.status > 0, height, min_gap):
+        if t > sched.slide_start and has_detachment(status > 0, height, min_gap):
             self.snapshots["before_first_wave"] = self.recent[0]
 
     def stop_reason(self) -> str | None:

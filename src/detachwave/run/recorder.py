@@ -27,6 +27,11 @@ SCALARS = {
     "ALLWK": ("J/m", "external work"),
     "ETOTAL": ("J/m", "energy balance ALLKE + ALLIE + ALLVD + ALLFD - ALLWK"),
 }
+SCALARS_3D = {
+    "contact_area": ("m^2", "real contact area"),
+    "tracked_uz": ("m", "vertical displacement of the tracked bottom point"),
+    "tangential_force_y": ("N/m", "tangential contact force on the elastomer along y"),
+}
 FIELDS = {
     "contact": ("1", "fraction of the surface in contact with the substrate"),
     "gap": ("m", "height of the elastomer surface above the substrate"),
@@ -56,6 +61,7 @@ class Recorder:
         self.x = np.asarray(x, dtype=np.float64)
         self.flush_frames = int(flush_frames)
         self.dim = dim
+        self.scalars = {**SCALARS, **(SCALARS_3D if dim == 3 else {})}
         self.rows: list[tuple[float, dict, np.ndarray, np.ndarray]] = []
         if resume_frames is None:
             self.n_written = 0
@@ -78,7 +84,7 @@ class Recorder:
         tv.attrs.update(units="s", long_name="time")
         xv = f.create_variable("x", ("x",), "f8", data=self.x)
         xv.attrs.update(units="m", long_name="position along the centre line (lab frame)")
-        for name, (units, long_name) in SCALARS.items():
+        for name, (units, long_name) in self.scalars.items():
             v = f.create_variable(name, ("time",), "f8", chunks=(4096,))
             v.attrs.update(units=self._units(units), long_name=long_name)
         for name, (units, long_name) in FIELDS.items():
@@ -101,7 +107,7 @@ class Recorder:
         unlimited-dimension bookkeeping scans the file on every resize)."""
         if getattr(self, "_h5", None) is None:
             g = self.file._h5group
-            self._h5 = {name: g[name] for name in ("time", *SCALARS, *FIELDS)}
+            self._h5 = {name: g[name] for name in ("time", *self.scalars, *FIELDS)}
         return self._h5
 
     def flush(self) -> None:
@@ -111,7 +117,7 @@ class Recorder:
         for d in ds.values():
             d.resize(n0 + n, axis=0)
         ds["time"][n0:n0 + n] = [r[0] for r in self.rows]
-        for name in SCALARS:
+        for name in self.scalars:
             ds[name][n0:n0 + n] = [r[1][name] for r in self.rows]
         ds["contact"][n0:n0 + n, :] = np.stack([r[2] for r in self.rows])
         ds["gap"][n0:n0 + n, :] = np.stack([r[3] for r in self.rows])

@@ -1,0 +1,119 @@
+"""Compiled per-frame sampling of the lower surface of a 3D body (lab frame, SI units).
+
+The bottom surface is a set of quads ``faces`` (n_f, 4) whose entries index the bottom node list
+(so that ``status[faces[f, a]]`` is a corner's contact status); a node's contact indicator is
+1 when its status is stick or slip, 0 when open, and it is interpolated inside the faces.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def sample_line(X, u, status, line, grid, contact_out, gap_out):
+    """Contact fraction and gap along a node line of the bottom (the centre line y = 0).
+
+    Parameters
+    ----------
+    X, u : (n_nodes, 3) reference positions and displacements (m)
+    status : (n_l,) contact status of the line nodes (0 open, 1 stick, 2 slip)
+    line : (n_l,) node ids sorted by reference x
+    grid : (n_x,) increasing lab-frame x positions (m)
+
+    Fills ``contact_out`` (n_x,) (piecewise-linear contact indicator, 0 outside the body) and
+    ``gap_out`` (n_x,) (height above the substrate, m; 0 in contact, NaN outside the body).
+
+    Returns
+    -------
+    contact length along the line (m), min over segments of x_{k+1} - x_k (m) and its index (a
+    non-positive minimum means the surface folds onto itself).
+    """
+    nl = line.shape[0]
+    length, min_dx, k_min = 0.0, np.inf, -1
+    for k in range(nl - 1):
+        i, j = line[k], line[k + 1]
+        dx = (X[j, 0] + u[j, 0]) - (X[i, 0] + u[i, 0])
+        dz = (X[j, 2] + u[j, 2]) - (X[i, 2] + u[i, 2])
+        c = 0.5 * ((1.0 if status[k] > 0 else 0.0) + (1.0 if status[k + 1] > 0 else 0.0))
+        length += np.sqrt(dx * dx + dz * dz) * c
+        if dx < min_dx:
+            min_dx, k_min = dx, k
+    k = 0
+    for g in range(grid.shape[0]):
+        xg = grid[g]
+        contact_out[g], gap_out[g] = 0.0, np.nan
+        while k < nl - 2 and X[line[k + 1], 0] + u[line[k + 1], 0] < xg:
+            k += 1
+        i, j = line[k], line[k + 1]
+        xi, xj = X[i, 0] + u[i, 0], X[j, 0] + u[j, 0]
+        if xg < xi or xg > xj or xj <= xi:
+            continue
+        w = (xg - xi) / (xj - xi)
+        ci = 1.0 if status[k] > 0 else 0.0
+        cj = 1.0 if status[k + 1] > 0 else 0.0
+        contact_out[g] = (1.0 - w) * ci + w * cj
+        gap_out[g] = (1.0 - w) * max(X[i, 2] + u[i, 2], 0.0) * (1.0 - ci) + w * max(X[j, 2] + u[j, 2], 0.0) * (1.0 - cj)
+    return length, min_dx, k_min
+
+
+@njit(cache=True)
+def surface_sums(X, u, status, bottom, faces, weights):
+    """(contact area (m^2), weighted contact fraction) of the bottom surface.
+
+    The area sums each face's current area times the mean indicator of its 4 corners; the
+    fraction is sum_k weights[k] c_k / sum_k weights[k] over the bottom nodes (``weights`` (n_b,),
+    e.g. the scratch band's quadrature weights).
+    """
+    area = 0.0
+    for f in range(faces.shape[0]):
+        a, b, c, d = bottom[faces[f, 0]], bottom[faces[f, 1]], bottom[faces[f, 2]], bottom[faces[f, 3]]
+        p0, p1, p2 = (X[c, 0] + u[c, 0] - X[a, 0] - u[a, 0], X[c, 1] + u[c, 1] - X[a, 1] - u[a, 1],
+                      X[c, 2] + u[c, 2] - X[a, 2] - u[a, 2])
+        q0, q1, q2 = (X[d, 0] + u[d, 0] - X[b, 0] - u[b, 0], X[d, 1] + u[d, 1] - X[b, 1] - u[b, 1],
+                      X[d, 2] + u[d, 2] - X[b, 2] - u[b, 2])
+        cross = np.sqrt((p1 * q2 - p2 * q1) ** 2 + (p2 * q0 - p0 * q2) ** 2 + (p0 * q1 - p1 * q0) ** 2)
+        n_in = 0
+        for a_ in range(4):
+            n_in += 1 if status[faces[f, a_]] > 0 else 0
+        area += 0.5 * cross * 0.25 * n_in
+    num = den = 0.0
+    for k in range(weights.shape[0]):
+        num += weights[k] * (1.0 if status[k] > 0 else 0.0)
+        den += weights[k]
+    return area, num / den if den > 0 else 0.0
+
+
+@njit(cache=True)
+def _triangle(px, py, pc, xg, yg, out):
+    """Rasterise one triangle (lab x, y corners px, py, indicators pc) onto the grid ``out``."""
+    det = (px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0])
+    if det == 0.0:
+        return
+    dxg, dyg = xg[1] - xg[0], yg[1] - yg[0]
+    i0 = max(0, int(np.ceil((min(px[0], px[1], px[2]) - xg[0]) / dxg)))
+    i1 = min(xg.shape[0] - 1, int(np.floor((max(px[0], px[1], px[2]) - xg[0]) / dxg)))
+    j0 = max(0, int(np.ceil((min(py[0], py[1], py[2]) - yg[0]) / dyg)))
+    j1 = min(yg.shape[0] - 1, int(np.floor((max(py[0], py[1], py[2]) - yg[0]) / dyg)))
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            s = ((xg[i] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (yg[j] - py[0])) / det
+            t = ((px[1] - px[0]) * (yg[j] - py[0]) - (xg[i] - px[0]) * (py[1] - py[0])) / det
+            if s >= -1e-12 and t >= -1e-12 and s + t <= 1.0 + 1e-12:
+                out[j, i] = (1.0 - s - t) * pc[0] + s * pc[1] + t * pc[2]
+
+
+@njit(cache=True)
+def contact_map(X, u, status, bottom, faces, xg, yg, out):
+    """Contact indicator of the bottom surface on the uniform lab grid ``xg`` (n_x,) x ``yg`` (n_y,)
+    (m), linear on the two triangles of each face. Fills ``out`` (n_y, n_x): 0..1, 0 outside."""
+    out[:] = 0.0
+    px, py, pc = np.empty(3), np.empty(3), np.empty(3)
+    for f in range(faces.shape[0]):
+        for tri in range(2):
+            for r in range(3):
+                a = faces[f, (0, 1, 2)[r]] if tri == 0 else faces[f, (0, 2, 3)[r]]
+                n = bottom[a]
+                px[r], py[r] = X[n, 0] + u[n, 0], X[n, 1] + u[n, 1]
+                pc[r] = 1.0 if status[a] > 0 else 0.0
+            _triangle(px, py, pc, xg, yg, out)
