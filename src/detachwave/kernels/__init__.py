@@ -1,10 +1,33 @@
 """Compiled (numba) kernels and their NumPy reference twins.
 
-Numba's default OpenMP layer spin-waits, which made 2 threads far slower than 1 on a busy 2-vCPU
-machine; the workqueue layer (or OpenMP with a passive wait policy) does not. These defaults apply
-only when the user has not chosen a layer.
+Threading: numba's default OpenMP layer spin-waits, which made 2 threads far slower than 1 on a
+busy 2-vCPU machine; the workqueue layer (or OpenMP with a passive wait policy) does not. These
+defaults apply only when the user has not chosen a layer.
+
+Cache: numba's ``cache=True`` keys a function's cache on its own source file only, so a kernel that
+inlines code from another module (``step.advance`` calls ``q4``) would keep running stale machine
+code after that module changes. The cache therefore lives in a folder named by a hash of all the
+kernel sources and the numba version (unless NUMBA_CACHE_DIR is set).
 """
+import hashlib
 import os
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+
+def _cache_dir() -> str:
+    import numba
+
+    digest = hashlib.sha1(numba.__version__.encode())
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.read_bytes())
+    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "detachwave" / "numba"
+    return str(root / digest.hexdigest()[:16])
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    import numba.core.config as _numba_config
+
+    _numba_config.CACHE_DIR = _cache_dir()
