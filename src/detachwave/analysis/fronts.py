@@ -2,6 +2,7 @@
 
 Pipeline (:func:`track_fronts`): edges per frame (:mod:`.edges`) -> linked tracks
 (:mod:`.tracking`) -> tracks split where one polynomial cannot follow them (:func:`split_at_kinks`)
+-> pieces of different tracks that continue one another joined (:func:`join_pieces`)
 -> noise rejection -> polynomial fit x(t) -> kind and regime (:mod:`.classify`) -> one table row.
 
 Which edges are reported. A detached region inside the contact has a *leading* edge, where contact
@@ -189,6 +190,7 @@ class FrontOptions:
     gate, max_gap : prediction window (samples) and frames a track may miss (:mod:`.tracking`).
     min_frames, min_extent, split_rms : noise rejection and kink splitting (module docstring).
     max_degree : highest polynomial degree tried.
+    join_frames, join_distance : joining of pieces that continue one another (:func:`join_pieces`).
     edges : which edges are reported (``detachment``, ``reattachment``, ``all``).
     regime_speed : which speed grades the regime and ratios (``mean``, ``max``, ``exit``).
     """
@@ -205,6 +207,8 @@ class FrontOptions:
     min_extent: float = 3.0
     split_rms: float = 0.5
     max_degree: int = 3
+    join_frames: int = 12
+    join_distance: float = 3.0
     edges: str = "detachment"
     regime_speed: str = "mean"
 
@@ -231,6 +235,62 @@ class FrontOptions:
         return 10.0 * dx / frame_interval
 
 
+def _end_speed(t: np.ndarray, x: np.ndarray, at_end: bool, n: int = 25) -> float:
+    """Slope (m/s) of a straight line through the last (or first) n points."""
+    sl = slice(-n, None) if at_end else slice(0, n)
+    tt, xx = t[sl], x[sl]
+    return float(np.polyfit(tt - tt[0], xx, 1)[0]) if tt.size >= 2 else 0.0
+
+
+def _continues(a: Trajectory, b: Trajectory, dx: float, max_gap: float, options,
+               min_speed: float = 0.0) -> float | None:
+    """Distance (m) between b's start and a's end extrapolated with a's end speed, when b can
+    continue a (other track, same polarity, starts within ``max_gap`` s after a ends, same
+    direction of motion); else None."""
+    gap = b.t[0] - a.t[-1]
+    if a.track_id == b.track_id or a.polarity != b.polarity or not 0.0 < gap <= max_gap:
+        return None
+    va, vb = _end_speed(a.t, a.x, True), _end_speed(b.t, b.x, False)
+    if va * vb <= 0.0 or abs(va - vb) > 0.3 * max(abs(va), abs(vb)) or abs(va) < min_speed:
+        return None
+    miss = abs(b.x[0] - (a.x[-1] + va * gap))
+    return miss if miss <= options.join_distance * dx + 0.1 * abs(va) * gap else None
+
+
+def join_pieces(pieces: list[Trajectory], dx: float, options, min_speed: float = 0.0) -> list[Trajectory]:
+    """Join pieces of different tracks that continue one another into one front.
+
+    Linking loses an edge where it fades for more than ``max_gap`` frames (a wrinkle that closes
+    for a moment, a crossing); the next piece then starts a new track. Piece b continues piece a
+    when it starts within ``join_frames`` frame intervals after a ends, with the same polarity,
+    direction and speed (within 30 %), within ``join_distance`` samples (+ 10 % of the travel in
+    the gap) of a's end extrapolated with a's end speed. A join is kept only when one polynomial still fits the whole
+    (the noise-rejection test of :func:`rejection_reason` passes), so real changes of motion
+    stay split. Only pieces faster than ``min_speed`` (m/s; the stick/travelling-front boundary)
+    are joined: the contact line carried by the stuck surface keeps its phases apart.
+    """
+    if len(pieces) < 2:
+        return list(pieces)
+    steps = [np.median(np.diff(p.t)) for p in pieces if len(p) > 1]
+    max_gap = options.join_frames * (float(np.median(steps)) if steps else 0.0)
+    chains: list[Trajectory] = []
+    for piece in sorted(pieces, key=lambda p: p.t[0]):
+        best, best_miss = None, np.inf
+        for k, chain in enumerate(chains):
+            miss = _continues(chain, piece, dx, max_gap, options, min_speed)
+            if miss is not None and miss < best_miss:
+                best, best_miss = k, miss
+        if best is not None:
+            joined = replace(chains[best], t=np.concatenate([chains[best].t, piece.t]),
+                             x=np.concatenate([chains[best].x, piece.x]))
+            fit = fit_front(joined.t, joined.x, options.max_degree)
+            if rejection_reason(joined, fit, dx, options) is None:
+                chains[best] = joined
+                continue
+        chains.append(piece)
+    return chains
+
+
 def classify_tracks(tracks: list[Trajectory], dx: float, sliding_velocity: float,
                     speeds: CharacteristicSpeeds, options: FrontOptions):
     """Split, filter, fit and classify linked tracks.
@@ -241,6 +301,8 @@ def classify_tracks(tracks: list[Trajectory], dx: float, sliding_velocity: float
     pieces = [piece for track in tracks
               for piece in split_at_kinks(track, options.split_rms * dx, options.min_frames,
                                           options.max_degree)]
+    c_r = speeds.rayleigh if np.isfinite(speeds.rayleigh) else 0.0
+    pieces = join_pieces(pieces, dx, options, min_speed=np.sqrt(abs(sliding_velocity) * c_r))
     pieces.sort(key=lambda p: p.t[0])
     rows, out = [], []
     for piece in pieces:
