@@ -153,8 +153,9 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
         proportional damping time (s), step (s).
 
     Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``fe_v`` (n_el, 4, 2) their viscous
-    part, ``J_el`` (n_el,) det F, and when
-    ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m); accumulates ``e_vd`` += viscous work (J/m).
+    part, ``J_el`` (n_el,) det F, and when ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m) and
+    ``e_vd`` (n_el,) = viscous power at v_{n-1/2} x dt (J/m, a diagnostic: ALLVD is booked exactly
+    from ``fe_v`` by the step).
     """
     for e in prange(conn.shape[0]):
         r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
@@ -163,10 +164,10 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
         fe_v[e, 0, 0], fe_v[e, 0, 1], fe_v[e, 1, 0], fe_v[e, 1, 1] = r[8], r[9], r[10], r[11]
         fe_v[e, 2, 0], fe_v[e, 2, 1], fe_v[e, 3, 0], fe_v[e, 3, 1] = r[12], r[13], r[14], r[15]
         J_el[e] = r[16]
-        e_vd[e] += r[19] * dt
         if with_energy:
             e_strain[e] = r[17]
             e_hg[e] = r[18]
+            e_vd[e] = r[19] * dt
 
 
 @njit(cache=True)
@@ -197,10 +198,10 @@ def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd
         f_vis[n3, 0] += r[14]
         f_vis[n3, 1] += r[15]
         J_el[e] = r[16]
-        e_vd[e] += r[19] * dt
         if with_energy:
             e_strain[e] = r[17]
             e_hg[e] = r[18]
+            e_vd[e] = r[19] * dt
 
 
 @njit(cache=True, parallel=True)
