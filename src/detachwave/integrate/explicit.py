@@ -62,6 +62,22 @@ class ContactSpec:
     tributary: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
+def solver_parameters(model, contact: ContactSpec, bulk_viscosity, damping: float, damping_until: float,
+                      stiffness_damping: float) -> np.ndarray:
+    """The ``par`` array of the compiled loops (layout in :mod:`detachwave.kernels.step`)."""
+    mat, c = model.material, contact
+    par = np.zeros(K.N_PAR)
+    par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
+    par[K.P_CD] = mat.wave_speeds().longitudinal
+    par[K.P_B1], par[K.P_B2] = bulk_viscosity
+    par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
+    par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
+    par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
+    par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
+    par[K.P_BETA] = stiffness_damping
+    return par
+
+
 class Explicit:
     """Central-difference integrator of one model with its constraints."""
 
@@ -97,20 +113,8 @@ class Explicit:
         self.f_n = np.zeros(nc)
         self.f_t = np.zeros(nc)
         self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
-        self.par = self._parameters(bulk_viscosity, damping, damping_until)
-        self.par[K.P_BETA] = stiffness_damping
-
-    def _parameters(self, bulk_viscosity, damping, damping_until) -> np.ndarray:
-        mat, c = self.model.material, self.contact
-        par = np.zeros(K.N_PAR)
-        par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
-        par[K.P_CD] = mat.wave_speeds().longitudinal
-        par[K.P_B1], par[K.P_B2] = bulk_viscosity
-        par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
-        par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
-        par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
-        par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
-        return par
+        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
+                                     stiffness_damping)
 
     # ------------------------------------------------------------------ stepping
     @property

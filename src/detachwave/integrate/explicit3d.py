@@ -1,6 +1,6 @@
 """The explicit integrator of an H8 model: the public interface of the 2D
 :class:`~detachwave.integrate.explicit.Explicit` with three components per node, the H8 kernels and
-contact against the plane z = 0 (its own accumulator layout, so the 2D integrator may evolve).
+contact against the plane z = 0 (the parameter and accumulator layout of the 2D loop).
 
 State (float64, SI): ``u``, ``v``, ``vn`` (n_nodes, 3), ``clock`` = [t, dt, dt_prev, step], ``acc``
 (:mod:`detachwave.kernels.step3d`), contact ``status`` (n_c,), ``f_n`` (n_c,), ``f_t`` (n_c, 2) (N),
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from detachwave.integrate.explicit import ContactSpec, Prescribed
+from detachwave.integrate.explicit import ContactSpec, Prescribed, solver_parameters
 from detachwave.kernels import step3d as K
 from detachwave.kernels.surface import energy_sums
 from detachwave.model3d import Model3D, h8_geometry
@@ -45,20 +45,8 @@ class Explicit3D:
         self.f_n = np.zeros(nc)
         self.f_t = np.zeros((nc, 2))
         self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
-        self.par = self._parameters(bulk_viscosity, damping, damping_until, stiffness_damping)
-
-    def _parameters(self, bulk_viscosity, damping, damping_until, stiffness_damping=0.0) -> np.ndarray:
-        mat, c = self.model.material, self.contact
-        par = np.zeros(K.N_PAR)
-        par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
-        par[K.P_CD] = mat.wave_speeds().longitudinal
-        par[K.P_B1], par[K.P_B2] = bulk_viscosity
-        par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
-        par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
-        par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
-        par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
-        par[K.P_BETA] = stiffness_damping
-        return par
+        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
+                                     stiffness_damping)
 
     def _ensure_buffers(self) -> None:
         """The parallel assembly needs the element force buffer (allocated on first use)."""

@@ -32,7 +32,8 @@ N_PAR = 16
 A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
 A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
 A_VD, A_VD_AHEAD = 9, 10          # work of the viscous forces (bulk viscosity, Kelvin-Voigt), and its ahead half
-N_ACC = 11
+A_FTY = 11                        # 3D: tangential contact force along y
+N_ACC = 12
 
 
 @njit(cache=True)

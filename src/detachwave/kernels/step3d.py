@@ -8,8 +8,9 @@ The same named sub-steps as the 2D loop (:mod:`detachwave.kernels.step`)::
     update      u_{n+1} = u_n + dt v_{n+1/2}
 
 The substrate moves along +x; friction is a vector in the plane (isotropic Coulomb). ``par`` and
-``acc`` follow the 2D layout of the first 2D release (own copies, so that the 2D loop can change
-without breaking this one) with one more accumulator, ``A_FTY``, the tangential force along y.
+``acc`` follow the 2D layout (:mod:`detachwave.kernels.step`), whose ``A_FTY`` holds the
+tangential force along y. The viscous work is booked from the element power at v_{n-1/2} (the 2D
+loop books it exactly from the viscous nodal forces).
 """
 from __future__ import annotations
 
@@ -18,74 +19,13 @@ from numba import njit
 
 from detachwave.kernels.h8 import element_forces, element_forces_scatter
 from detachwave.kernels.q4 import gather
-from detachwave.kernels.step import amplitude, smooth_step
 
-# --- par indices (the 2D layout) ---
-P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
-P_MU_S, P_MU_K, P_DECAY = 6, 7, 8
-P_V, P_T_SLIDE, P_RAMP = 9, 10, 11
-P_ALPHA, P_T_ALPHA_END = 12, 13
-P_PENALTY = 14                  # 0 = kinematic, 1 = penalty
-P_BETA = 15                     # stiffness-proportional damping time (s)
-N_PAR = 16
-# --- acc indices (the 2D layout + A_FTY) ---
-A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
-A_WK_AHEAD, A_FD_AHEAD = 7, 8
-A_FTY = 9
-N_ACC = 10
-
-
-@njit(cache=True)
-def substrate_velocity(par, t):
-    return par[P_V] * smooth_step((t - par[P_T_SLIDE]) / par[P_RAMP])
-
-
-@njit(cache=True)
-def _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha):
-    """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed."""
-    c0 = 1.0 - 0.5 * alpha * dt_avg
-    c1 = 1.0 / (1.0 + 0.5 * alpha * dt_avg)
-    for i in range(v.shape[0]):
-        inv_m = dt_avg / mass[i]
-        for d in range(v.shape[1]):
-            w = (c0 * v[i, d] + inv_m * (f_ext[i, d] - f_int[i, d])) * c1
-            if abs(w) < 1e-200:
-                w = 0.0
-            vn[i, d] = w
-
-
-@njit(cache=True)
-def _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t_next, dt, dt_prev, dt_avg, acc):
-    """Prescribed displacement u[pn, pd] = pscale * amplitude(t_next); books the reaction's work."""
-    for k in range(pn.shape[0]):
-        i, d = pn[k], pd[k]
-        target = pscale[k] * amplitude(pkind[k], pt0[k], pt1[k], t_next)
-        w = (target - u[i, d]) / dt
-        reaction = mass[i] * (w - vn[i, d]) / dt_avg
-        vn[i, d] = w
-        acc[A_WK] += reaction * 0.5 * (dt_prev * v[i, d] + dt * w)
-        acc[A_WK_AHEAD] += reaction * 0.5 * dt * w
-
-
-@njit(cache=True)
-def _update(u, v, vn, dt):
-    """u += dt vn, then swap v <-> vn so that v holds v_{n+1/2} and vn keeps v_{n-1/2}."""
-    for i in range(u.shape[0]):
-        for d in range(u.shape[1]):
-            w = vn[i, d]
-            u[i, d] += dt * w
-            vn[i, d] = v[i, d]
-            v[i, d] = w
-
-
-@njit(cache=True)
-def _damping_work(mass, v, vn, alpha, dt_avg):
-    s = 0.0
-    for i in range(v.shape[0]):
-        for d in range(v.shape[1]):
-            w = 0.5 * (v[i, d] + vn[i, d])
-            s += mass[i] * w * w
-    return alpha * s * dt_avg
+# the parameter and accumulator layout, and the sub-steps that do not depend on the element or the
+# contact plane, are the 2D loop's
+from detachwave.kernels.step import (  # noqa: E402,F401
+    A_FD, A_FD_AHEAD, A_FN, A_FT, A_FTY, A_SUB_V, A_SUB_X, A_VD_DAMP, A_WK, A_WK_AHEAD, N_ACC, N_PAR,
+    P_ALPHA, P_B1, P_B2, P_BETA, P_CD, P_DECAY, P_K, P_MU, P_MU_K, P_MU_S, P_PENALTY, P_RAMP, P_RHO,
+    P_T_ALPHA_END, P_T_SLIDE, P_V, _damping_work, _predict, _prescribe, _update, substrate_velocity)
 
 
 @njit(cache=True)
