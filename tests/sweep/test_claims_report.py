@@ -28,7 +28,8 @@ def synthetic_sweep(speed_exponent=0.5, seed=0):
                     "shear_wave_speed": c_s, "longitudinal_wave_speed": c_p,
                     "n_fronts": 20, "n_forward": 20, "forward_speed_median": np.median(v),
                     "frequency": 300.0 * np.sqrt(e / 1.1e6), "frequency_uncertainty": 5.0,
-                    "slip_total": 0.01, "slip_in_contact": 1e-4, "slip_fraction_in_contact": 0.01,
+                    "front_frequency": 300.0 * np.sqrt(e / 1.1e6), "front_frequency_uncertainty": 5.0,
+                    "slip_total": 0.01, "slip_in_contact": 5e-5, "slip_fraction_in_contact": 0.005,
                     "nf_asymmetry_indentation": 1e-12, "nf_asymmetry_before_wave": 0.02,
                     "nf_peak_to_mean_before_wave": 1.2})
         rows.append(row)
@@ -45,7 +46,7 @@ def test_verdicts_follow_the_data():
     fits = sweep_fits(table, fronts, ["material.youngs_modulus"])
     claims = _by_number(cl.check_claims(table, fronts, fits))
     assert set(claims) == {"1", "2", "3", "4", "5a", "5b", "6a", "6b", "7"}
-    assert claims["1"].verdict == "reproduced" and "1.0%" in claims["1"].evidence
+    assert claims["1"].verdict == "reproduced" and "0.5%" in claims["1"].evidence
     assert claims["4"].verdict == "reproduced" and "100% of 80" in claims["4"].evidence
     assert claims["5a"].verdict == "reproduced" and "b = 0.50" in claims["5a"].evidence
     assert claims["5b"].verdict == "not tested"            # density is not an axis

@@ -14,7 +14,10 @@ import pandas as pd
 
 from detachwave.sweep.study import SliceFits, best_slice
 
-SLIP_IN_CONTACT_MAX = 0.10      # claim 1: slip while in contact / all slip of the tracked point
+# claim 6: the paper's frequency is that of fronts crossing the scratch line; the contact-drop
+# events at the scratch point also count element-scale micro-separations in simulations
+FREQUENCY = "front_frequency"
+SLIP_IN_CONTACT_MAX = 0.01      # claim 1: slip while in contact / all slip of the tracked point (issue 3: < 1 %)
 MIN_SLIP_OF_TRAVEL = 0.01       # claim 1: runs whose point slipped less (/ V T) cannot test it
 STICK_SPEED_TOLERANCE = 0.5     # claim 2: |stick front speed / V - 1| at most this
 REBOUND_MAX_TO_MEAN = 1.5       # claim 2: a rebound front's max/mean speed ("nearly constant")
@@ -145,15 +148,15 @@ def _exponent_claim(number: str, s: str, result: SliceFits | None, quantity: str
 
 def claim_6b(table: pd.DataFrame, result: SliceFits | None) -> Claim:
     s = "the frequency lies in the audible range at ~1 m/s and ~10 MPa"
-    fit = result.fits.get("frequency") if result else None
+    fit = result.fits.get(FREQUENCY) if result else None
     d = _done(table)
     if fit is not None and np.isfinite(fit.exponent):
         f10, how = float(fit.predict(AUDIBLE_AT_MODULUS)), "fitted power law at E = 10 MPa"
     else:
-        near = d[(d["material.youngs_modulus"].between(5e6, 20e6)) & d["frequency"].notna()]
+        near = d[(d["material.youngs_modulus"].between(5e6, 20e6)) & d[FREQUENCY].notna()]
         if near.empty:
             return Claim("6b", s, "not tested", "no frequency near E = 10 MPa")
-        f10, how = float(near["frequency"].median()), "median of the runs with 5 <= E <= 20 MPa"
+        f10, how = float(near[FREQUENCY].median()), "median of the runs with 5 <= E <= 20 MPa"
     speeds = ", ".join(f"{v:g}" for v in sorted(d["loading.sliding_velocity"].unique()))
     ok = AUDIBLE[0] <= f10 <= AUDIBLE[1]
     return Claim("6b", s, _verdict(ok), f"f = {f10:.4g} Hz ({how}; sliding at V = {speeds} m/s, "
@@ -183,7 +186,7 @@ def check_claims(table: pd.DataFrame, fronts: pd.DataFrame, fits: list[SliceFits
             _exponent_claim("5a", "front speed scales as E^0.5", by_e, "forward_speed", 0.5),
             _exponent_claim("5b", "front speed scales as rho^-0.5 (paper: -0.53)", by_rho,
                             "forward_speed", -0.5),
-            _exponent_claim("6a", "frequency scales as E^0.5", by_e, "frequency", 0.5),
+            _exponent_claim("6a", "frequency scales as E^0.5", by_e, FREQUENCY, 0.5),
             claim_6b(table, by_e), claim_7(table)]
 
 
