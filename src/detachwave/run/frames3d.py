@@ -115,11 +115,14 @@ class ContactMapSampler:
 
 
 class ContactMapSeries:
-    """Appends contact maps to an open h5netcdf file: dims ``map_time`` (unlimited), ``map_y``,
-    ``map_x``; variables ``contact_map_time`` (s), ``contact_map`` (map_time, map_y, map_x) (1)."""
+    """Appends contact maps to the recorder's h5netcdf file: dims ``map_time`` (unlimited),
+    ``map_y``, ``map_x``; variables ``contact_map_time`` (s), ``contact_map`` (map_time, map_y,
+    map_x) (1). The datasets are looked up in the recorder's current file at every append (the
+    recorder closes and reopens it at checkpoints)."""
 
-    def __init__(self, file, sampler: ContactMapSampler):
-        self.file, self.sampler = file, sampler
+    def __init__(self, recorder, sampler: ContactMapSampler):
+        self.recorder, self.sampler = recorder, sampler
+        file = recorder.file
         if "map_time" not in file.dimensions:
             file.dimensions.update({"map_time": None, "map_y": sampler.y.size, "map_x": sampler.x.size})
             for name, data, long_name in (("map_x", sampler.x, "contact map x (lab frame)"),
@@ -130,16 +133,19 @@ class ContactMapSeries:
             chunk = (1, sampler.y.size, sampler.x.size)
             m = file.create_variable("contact_map", ("map_time", "map_y", "map_x"), "f4", chunks=chunk)
             m.attrs.update(units="1", long_name="fraction of the surface in contact (map)")
-        g = file._h5group
-        self._t, self._m = g["contact_map_time"], g["contact_map"]
+
+    def _datasets(self):
+        g = self.recorder.file._h5group
+        return g["contact_map_time"], g["contact_map"]
 
     @property
     def n_maps(self) -> int:
-        return int(self._t.shape[0])
+        return int(self._datasets()[0].shape[0])
 
     def append(self, t: float) -> None:
-        n = self.n_maps
-        self._t.resize(n + 1, axis=0)
-        self._m.resize(n + 1, axis=0)
-        self._t[n] = t
-        self._m[n] = self.sampler()
+        times, maps = self._datasets()
+        n = int(times.shape[0])
+        times.resize(n + 1, axis=0)
+        maps.resize(n + 1, axis=0)
+        times[n] = t
+        maps[n] = self.sampler()

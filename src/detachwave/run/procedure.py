@@ -129,7 +129,7 @@ class Run:
         o = setup.config.output
         if setup.mesh.dim == 3 and o.contact_map_interval > 0:
             from detachwave.run.frames3d import ContactMapSampler, ContactMapSeries
-            self.maps = ContactMapSeries(self.recorder.file, ContactMapSampler(setup, o.contact_map_spacing))
+            self.maps = ContactMapSeries(self.recorder, ContactMapSampler(setup, o.contact_map_spacing))
             self.next_map = self.maps.n_maps * o.contact_map_interval
 
     def next_frame_time(self) -> float:
