@@ -67,16 +67,22 @@ def _print_fronts(out: Path) -> None:
         table.add_column(col, justify="right")
     for kind, k in summary.get("fronts_by_kind", {}).items():
         med = lambda key: k[key]["median"] if isinstance(k.get(key), dict) else float("nan")  # noqa: E731
-        regimes = ", ".join(f"{r} {n}" for r, n in k.get("regimes", {}).items())
+        short = {"sub_rayleigh": "<c_R", "rayleigh_to_shear": "c_R-c_s", "intersonic": "c_s-c_p",
+                 "supersonic": ">c_p"}
+        regimes = " ".join(f"{short.get(r, r)}:{n}" for r, n in k.get("regimes", {}).items())
         table.add_row(kind, str(k["count"]), f"{med('speed_mean'):.2f}", f"{med('speed_max'):.2f}",
                       f"{med('ratio_to_rayleigh'):.2f}", f"{med('ratio_to_shear'):.2f}",
                       f"{med('ratio_to_longitudinal'):.2f}", regimes)
     console = Console()
     console.print(table)
     freq = summary.get("frequency") or {}
+    if freq.get("forward_front_frequency") is not None:
+        console.print(f"forward fronts crossing x = 0: {freq['forward_front_frequency']:.4g} +- "
+                      f"{freq.get('forward_front_uncertainty') or float('nan'):.2g} Hz "
+                      f"({freq.get('forward_front_crossings', '?')} crossings)")
     if freq.get("mean") is not None:
-        console.print(f"scratch-point frequency: {freq['mean']:.4g} +- {freq.get('uncertainty', float('nan')):.2g} Hz "
-                      f"({freq.get('n_events', '?')} events)")
+        console.print(f"contact-loss events at x = 0: {freq['mean']:.4g} +- {freq.get('uncertainty') or float('nan'):.2g} Hz "
+                      f"({freq.get('n_events', '?')} events; they include element-scale micro-separations)")
 
 
 def register(app: typer.Typer) -> None:
