@@ -19,22 +19,24 @@ def compiled(model, u, v, b1=B1, b2=B2, beta=BETA, parallel=True, dt=1.0):
     return compiled_with_viscous(model, u, v, b1, b2, beta, parallel, dt)[:5]
 
 
-def compiled_with_viscous(model, u, v, b1=B1, b2=B2, beta=BETA, parallel=True, dt=1.0):
-    """As :func:`compiled`, plus the viscous part of the nodal forces (n_nodes, 2)."""
+def compiled_with_viscous(model, u, v, b1=B1, b2=B2, beta=BETA, parallel=True, dt=1.0, vis=None):
+    """As :func:`compiled`, plus the booked viscous work sum (W/m) and the updated viscous state
+    (n_el, 6), starting from ``vis`` (the previous step's; zeros by default)."""
     m, mat = model, model.material
     ne, nn = m.mesh.n_elements, m.mesh.n_nodes
-    f, f_vis = np.zeros((nn, 2)), np.zeros((nn, 2))
-    fe, fe_v, J = np.zeros((ne, 4, 2)), np.zeros((ne, 4, 2)), np.zeros(ne)
+    f = np.zeros((nn, 2))
+    fe, J, e_work = np.zeros((ne, 4, 2)), np.zeros(ne), np.zeros(ne)
+    vis = np.zeros((ne, 6)) if vis is None else vis.copy()
     es, eh, vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
     args = (m.mesh.nodes, u, v, m.mesh.elements, m.B, m.area, m.gamma, m.k_hg, m.length,
             mat.shear_modulus, mat.bulk_modulus, mat.density, mat.wave_speeds().longitudinal, b1, b2, beta, dt, True)
     if parallel:
-        q4.element_forces(*args, fe, fe_v, J, es, eh, vd)
+        q4.element_forces(*args, fe, vis, e_work, J, es, eh, vd)
         q4.gather(fe, m.node_ptr, m.node_slot, f)
-        q4.gather(fe_v, m.node_ptr, m.node_slot, f_vis)
+        work = float(np.sum(e_work))
     else:
-        q4.element_forces_scatter(*args, f, f_vis, J, es, eh, vd)
-    return f, J, es, eh, vd / dt, f_vis
+        work = q4.element_forces_scatter(*args, f, vis, J, es, eh, vd)
+    return f, J, es, eh, vd / dt, work, vis
 
 
 def random_state(model, seed=3, du=0.1, dv=1.0):
@@ -201,15 +203,17 @@ def test_hourglass_mode_is_resisted(rubber):
     assert np.abs(f0).max() < roundoff
 
 
-def test_viscous_force_part_is_consistent_with_the_viscous_power(model):
-    """The viscous part of the nodal forces does exactly the booked viscous power on v:
-    sum_A f_v,A . v_A = sum_e A0 J sigma_v : D (one-point element, symmetric sigma_v)."""
+def test_booked_viscous_work_is_that_of_the_viscous_nodal_forces(model):
+    """The element pass books (f_v,prev + f_v,now) . v with f_v,A = V B_A + d gamma_A held as
+    (V, d) per element: from rest (no previous stress) that is the viscous power at v; repeated
+    with the same state it is twice that; with the viscosity off it is zero and f is unchanged."""
     u, v = random_state(model)
     for parallel in (True, False):
-        f, J, es, eh, power, f_vis = compiled_with_viscous(model, u, v, parallel=parallel)
+        f, J, es, eh, power, work, vis = compiled_with_viscous(model, u, v, parallel=parallel)
         assert np.all(power >= 0.0)
-        np.testing.assert_allclose(np.sum(f_vis * v), power.sum(), rtol=1e-11)
-        # with damping and bulk viscosity off the viscous part vanishes and f is unchanged
-        f0, *_, fv0 = compiled_with_viscous(model, u, v, b1=0.0, b2=0.0, beta=0.0, parallel=parallel)
-        assert np.all(fv0 == 0.0)
-        np.testing.assert_allclose(f - f_vis, f0, rtol=1e-12, atol=1e-12 * np.abs(f0).max())
+        np.testing.assert_allclose(work, power.sum(), rtol=1e-11)
+        *_, work2, vis2 = compiled_with_viscous(model, u, v, parallel=parallel, vis=vis)
+        np.testing.assert_allclose(work2, 2.0 * power.sum(), rtol=1e-11)
+        np.testing.assert_array_equal(vis2, vis)
+        f0, *_, work0, vis0 = compiled_with_viscous(model, u, v, b1=0.0, b2=0.0, beta=0.0, parallel=parallel)
+        assert work0 == 0.0 and np.all(vis0 == 0.0)

@@ -81,7 +81,7 @@ def solver_parameters(model, contact: ContactSpec, bulk_viscosity, damping: floa
 class Explicit:
     """Central-difference integrator of one model with its constraints."""
 
-    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd")
+    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd", "vis")
 
     def __init__(self, model: Model, dt: float, prescribed: Prescribed | None = None,
                  contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
@@ -97,9 +97,9 @@ class Explicit:
         self.vn = np.zeros((nn, 2))
         self.f_ext = np.zeros((nn, 2))
         self.f_int = np.zeros((nn, 2))
-        self.f_vis = np.zeros((nn, 2))
+        self.vis = np.zeros((ne, 6))          # the last step's generalized viscous stress per element
+        self.e_work = np.zeros(ne)
         self.fe = np.zeros((ne, 4, 2))
-        self.fe_v = np.zeros((ne, 4, 2))
         self.J_el = np.ones(ne)
         self.e_strain = np.zeros(ne)
         self.e_hg = np.zeros(ne)
@@ -137,8 +137,8 @@ class Explicit:
         inverted in step -(r + 1) of this call)."""
         m, mesh, p = self.model, self.model.mesh, self.prescribed
         return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, self.f_ext,
-                         self.f_int, self.f_vis, m.mass, mesh.elements, m.B, m.area, m.gamma, m.k_hg, m.length,
-                         self.fe, self.fe_v, self.J_el, self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
+                         self.f_int, self.vis, self.e_work, m.mass, mesh.elements, m.B, m.area, m.gamma, m.k_hg,
+                         m.length, self.fe, self.J_el, self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
                          p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
                          self.status, self.f_n, self.f_t, self.par, self.acc)
 
@@ -149,7 +149,7 @@ class Explicit:
         # for linear systems (the average-velocity square differs by (a dt)^2 / 4)
         ke, es, ae, _ = energy_sums(self.model.mass, self.v, self.vn, self.e_strain, self.e_hg, self.e_vd)
         ie = es + ae
-        vd = float(self.acc[K.A_VD] - self.acc[K.A_VD_AHEAD] + self.acc[K.A_VD_DAMP])
+        vd = float(self.acc[K.A_VD] + self.acc[K.A_VD_DAMP])     # booked up to t_n exactly
         # works up to t_n: without the halves booked over the step ahead
         fd = float(self.acc[K.A_FD] - self.acc[K.A_FD_AHEAD])
         wk = float(self.acc[K.A_WK] - self.acc[K.A_WK_AHEAD])

@@ -41,15 +41,23 @@ def inv_cbrt(J):
 
 
 @njit(cache=True, inline="always")
-def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta):
+def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis):
     """Internal forces of element e (scalar-in, scalar-out, inlined).
 
     Returns
     -------
-    tuple of 20 floats: the nodal internal forces f0x, f0y, ..., f3y (N/m), their viscous parts
-    (bulk viscosity and the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I),
-    D = sym(dF/dt F^-1), also on the hourglass modes) in the same order, det F, strain energy (J/m),
-    hourglass energy (J/m), viscous power at v_{n-1/2} (W/m). Forces are zero when det F <= 0 (or NaN).
+    tuple of 19 floats: the nodal internal forces f0x, f0y, ..., f3y (N/m), det F, strain energy
+    (J/m), hourglass energy (J/m), viscous power at v_{n-1/2} (W/m), the power of this and of the
+    previous step's viscous forces on v_{n-1/2} (W/m; see below), and this step's generalized
+    viscous stress (V11, V12, V21, V22, d1, d2) = (A0 P_v, k beta gamma . v): the viscous part of
+    the nodal forces is ``f_v,A = V B_A + d gamma_A``. The viscous stress is the bulk viscosity plus
+    the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I), D = sym(dF/dt F^-1),
+    also on the hourglass modes. ``vis[e]`` holds the previous step's (V, d).
+
+    Booking the viscous work exactly. The discrete dissipation of central differences is
+    sum_n f_v,n . (du_{n-1/2} + du_{n+1/2}) / 2 = sum_k dt_k / 2 (f_v,k + f_v,k+1) . v_{k+1/2}:
+    the element pass of step n+1 sees v_{n+1/2} and both stresses, so it books the interval
+    [t_n, t_{n+1}] without any nodal array of viscous forces. Forces are zero when det F <= 0 (or NaN).
     """
     F11 = F12 = F21 = F22 = 0.0
     L11 = L12 = L21 = L22 = 0.0
@@ -77,7 +85,7 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     J = F11 * F22 - F12 * F21
     if not J > 0.0:
         z = 0.0
-        return z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, J, z, z, z
+        return z, z, z, z, z, z, z, z, J, z, z, z, z, z, z, z, z, z, z
     c = inv_cbrt(J)
     jm23 = c * c
     b11 = F11 * F11 + F12 * F12
@@ -125,20 +133,20 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     b0x, b1x, b2x, b3x = B[e, 0, 0], B[e, 0, 1], B[e, 0, 2], B[e, 0, 3]
     b0y, b1y, b2y, b3y = B[e, 1, 0], B[e, 1, 1], B[e, 1, 2], B[e, 1, 3]
     psi = A0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    # work of this step's and the previous step's viscous nodal forces on v_{n-1/2}:
+    # f_v . v = A0 P_v : (v (x) B) + d . (gamma . v) = V : L + d . w
+    work = ((V11 + vis[e, 0]) * L11 + (V12 + vis[e, 1]) * L12 + (V21 + vis[e, 2]) * L21
+            + (V22 + vis[e, 3]) * L22 + (d1 + vis[e, 4]) * w1 + (d2 + vis[e, 5]) * w2)
     return (P11 * b0x + P12 * b0y + g0 * h1, P21 * b0x + P22 * b0y + g0 * h2,
             P11 * b1x + P12 * b1y + g1 * h1, P21 * b1x + P22 * b1y + g1 * h2,
             P11 * b2x + P12 * b2y + g2 * h1, P21 * b2x + P22 * b2y + g2 * h2,
             P11 * b3x + P12 * b3y + g3 * h1, P21 * b3x + P22 * b3y + g3 * h2,
-            V11 * b0x + V12 * b0y + g0 * d1, V21 * b0x + V22 * b0y + g0 * d2,
-            V11 * b1x + V12 * b1y + g1 * d1, V21 * b1x + V22 * b1y + g1 * d2,
-            V11 * b2x + V12 * b2y + g2 * d1, V21 * b2x + V22 * b2y + g2 * d2,
-            V11 * b3x + V12 * b3y + g3 * d1, V21 * b3x + V22 * b3y + g3 * d2,
-            J, psi, psi_hg, power)
+            J, psi, psi_hg, power, work, V11, V12, V21, V22, d1, d2)
 
 
 @njit(cache=True, parallel=True)
 def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                   fe, fe_v, J_el, e_strain, e_hg, e_vd):
+                   fe, vis, e_work, J_el, e_strain, e_hg, e_vd):
     """Parallel element pass.
 
     Parameters
@@ -152,34 +160,34 @@ def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2
         Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), stiffness-
         proportional damping time (s), step (s).
 
-    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``fe_v`` (n_el, 4, 2) their viscous
-    part, ``J_el`` (n_el,) det F, and when ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m) and
-    ``e_vd`` (n_el,) = viscous power at v_{n-1/2} x dt (J/m, a diagnostic: ALLVD is booked exactly
-    from ``fe_v`` by the step).
+    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``e_work`` (n_el,) the power of this and
+    the previous step's viscous forces on v_{n-1/2} (W/m), ``J_el`` (n_el,) det F, and when
+    ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m) and ``e_vd`` (n_el,) = viscous power at
+    v_{n-1/2} x dt (J/m, a diagnostic). Updates ``vis`` (n_el, 6) to this step's viscous stress.
     """
     for e in prange(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis)
         fe[e, 0, 0], fe[e, 0, 1], fe[e, 1, 0], fe[e, 1, 1] = r[0], r[1], r[2], r[3]
         fe[e, 2, 0], fe[e, 2, 1], fe[e, 3, 0], fe[e, 3, 1] = r[4], r[5], r[6], r[7]
-        fe_v[e, 0, 0], fe_v[e, 0, 1], fe_v[e, 1, 0], fe_v[e, 1, 1] = r[8], r[9], r[10], r[11]
-        fe_v[e, 2, 0], fe_v[e, 2, 1], fe_v[e, 3, 0], fe_v[e, 3, 1] = r[12], r[13], r[14], r[15]
-        J_el[e] = r[16]
+        J_el[e] = r[8]
+        e_work[e] = r[12]
+        vis[e, 0], vis[e, 1], vis[e, 2], vis[e, 3], vis[e, 4], vis[e, 5] = r[13], r[14], r[15], r[16], r[17], r[18]
         if with_energy:
-            e_strain[e] = r[17]
-            e_hg[e] = r[18]
-            e_vd[e] = r[19] * dt
+            e_strain[e] = r[9]
+            e_hg[e] = r[10]
+            e_vd[e] = r[11] * dt
 
 
 @njit(cache=True)
 def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                           f_int, f_vis, J_el, e_strain, e_hg, e_vd):
+                           f_int, vis, J_el, e_strain, e_hg, e_vd):
     """Serial twin of :func:`element_forces` + :func:`gather`: scatters straight into ``f_int``
-    and its viscous part ``f_vis`` (n_nodes, 2), zeroed first, in ascending element order
-    (bit-identical to the gather)."""
+    (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the gather), and
+    returns the sum over elements (ascending) of ``e_work`` (W/m)."""
     f_int[:] = 0.0
-    f_vis[:] = 0.0
+    work = 0.0
     for e in range(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
+        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis)
         n0, n1, n2, n3 = conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3]
         f_int[n0, 0] += r[0]
         f_int[n0, 1] += r[1]
@@ -189,19 +197,14 @@ def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd
         f_int[n2, 1] += r[5]
         f_int[n3, 0] += r[6]
         f_int[n3, 1] += r[7]
-        f_vis[n0, 0] += r[8]
-        f_vis[n0, 1] += r[9]
-        f_vis[n1, 0] += r[10]
-        f_vis[n1, 1] += r[11]
-        f_vis[n2, 0] += r[12]
-        f_vis[n2, 1] += r[13]
-        f_vis[n3, 0] += r[14]
-        f_vis[n3, 1] += r[15]
-        J_el[e] = r[16]
+        J_el[e] = r[8]
+        work += r[12]
+        vis[e, 0], vis[e, 1], vis[e, 2], vis[e, 3], vis[e, 4], vis[e, 5] = r[13], r[14], r[15], r[16], r[17], r[18]
         if with_energy:
-            e_strain[e] = r[17]
-            e_hg[e] = r[18]
-            e_vd[e] = r[19] * dt
+            e_strain[e] = r[9]
+            e_hg[e] = r[10]
+            e_vd[e] = r[11] * dt
+    return work
 
 
 @njit(cache=True, parallel=True)

@@ -31,9 +31,9 @@ N_PAR = 16
 # --- acc indices ---
 A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
 A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
-A_VD, A_VD_AHEAD = 9, 10          # work of the viscous forces (bulk viscosity, Kelvin-Voigt), and its ahead half
-A_FTY = 11                        # 3D: tangential contact force along y
-N_ACC = 12
+A_VD = 9                          # work of the viscous forces (bulk viscosity, Kelvin-Voigt), up to t_n
+A_FTY = 10                        # 3D: tangential contact force along y
+N_ACC = 11
 
 
 @njit(cache=True)
@@ -160,26 +160,6 @@ def _update(u, v, vn, dt):
 
 
 @njit(cache=True)
-def _update_booked(u, v, vn, f_vis, dt, dt_prev, acc):
-    """As :func:`_update`, and books the work of the viscous nodal forces f_vis (n_nodes, 2) over
-    (du_{n-1/2} + du_{n+1/2}) / 2 into acc[A_VD] (the exact discrete dissipation; booking the
-    power at v_{n-1/2} instead is off by f_v . a dt^2 / 2, large at the mesh frequencies)."""
-    work = 0.0
-    ahead = 0.0
-    for i in range(u.shape[0]):
-        for d in range(u.shape[1]):
-            w = vn[i, d]
-            u[i, d] += dt * w
-            f = f_vis[i, d]
-            work += f * (dt_prev * v[i, d] + dt * w)
-            ahead += f * w
-            vn[i, d] = v[i, d]
-            v[i, d] = w
-    acc[A_VD] += 0.5 * work
-    acc[A_VD_AHEAD] = 0.5 * dt * ahead
-
-
-@njit(cache=True)
 def _damping_work(mass, v, vn, alpha, dt_avg):
     s = 0.0
     for i in range(v.shape[0]):
@@ -190,8 +170,8 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 
 
 @njit(cache=True)
-def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, f_vis, mass,
-            conn, B, A0, gamma, k_hg, Le, fe, fe_v, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
+def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_work, mass,
+            conn, B, A0, gamma, k_hg, Le, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken.
 
@@ -209,13 +189,17 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, f_vis, 
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
         if serial:
-            element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
-                                   last, f_int, f_vis, J_el, e_strain, e_hg, e_vd)
+            work = element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta,
+                                          dt_avg, last, f_int, vis, J_el, e_strain, e_hg, e_vd)
         else:
             element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
-                           last, fe, fe_v, J_el, e_strain, e_hg, e_vd)
+                           last, fe, vis, e_work, J_el, e_strain, e_hg, e_vd)
             gather(fe, node_ptr, node_slot, f_int)
-            gather(fe_v, node_ptr, node_slot, f_vis)
+            work = 0.0
+            for e in range(e_work.shape[0]):         # ascending: the same sum as the scatter's
+                work += e_work[e]
+        if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
+            acc[A_VD] += 0.5 * dt_prev * work
         if not np.min(J_el) > 0.0:
             return -1 - taken
         acc[A_WK_AHEAD] = 0.0
@@ -231,7 +215,7 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, f_vis, 
                      status, f_n, f_t, acc)
         acc[A_SUB_X] += vs * dt
         acc[A_SUB_V] = vs
-        _update_booked(u, v, vn, f_vis, dt, dt_prev, acc)
+        _update(u, v, vn, dt)
         clock[0] = t + dt
         clock[2] = dt
         clock[3] += 1
