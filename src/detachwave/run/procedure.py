@@ -245,12 +245,18 @@ def run_loop(run: Run, progress=None) -> str:
             last_ckpt = _time.perf_counter()
 
 
-def set_threads(threads: int) -> int:
-    """numba threads for the run: 0 = automatic = 1 (the fastest measured on 2 vCPUs, see
-    benchmarks/bench_q4.py); never more than numba's pool."""
+AUTO_PARALLEL_ELEMENTS = 20_000      # below this one thread is as fast as two (benchmarks/bench_q4.py)
+
+
+def set_threads(threads: int, n_elements: int = 0) -> int:
+    """numba threads for the run, never more than numba's pool: ``threads``, or when 0
+    (automatic) 2 threads from AUTO_PARALLEL_ELEMENTS elements on (measured faster there on this
+    2-vCPU machine: 25 against 19.5 M element-cycles/s at 40k) and 1 below (equal or faster)."""
     import numba
 
-    n = 1 if threads == 0 else min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    pool = numba.config.NUMBA_NUM_THREADS
+    n = int(threads) if threads > 0 else (2 if n_elements >= AUTO_PARALLEL_ELEMENTS else 1)
+    n = max(1, min(n, pool))
     numba.set_num_threads(n)
     return n
 
@@ -278,6 +284,7 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
         config = config.model_copy(update={"loading": replace_loading(config, depth, ld.normal_force,
                                                                         ld.mean_pressure)})
     setup = build(config)
+    setup.integrator.serial = set_threads(config.solver.threads, setup.mesh.n_elements) == 1
     run = Run(setup, out_dir, resume=resume)
     if target:
         run.recorder.set_attrs(**target)
