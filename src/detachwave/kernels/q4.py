@@ -64,7 +64,7 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     q1 = q2 = 0.0
     w1 = w2 = 0.0
     for a in range(4):
-        n = conn[e, a]
+        n = np.uint64(conn[e, a])     # unsigned: no negative-index wraparound code
         x1 = X[n, 0] + u[n, 0]
         x2 = X[n, 1] + u[n, 1]
         bx = B[e, 0, a]
@@ -188,7 +188,7 @@ def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd
     work = 0.0
     for e in range(conn.shape[0]):
         r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis)
-        n0, n1, n2, n3 = conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3]
+        n0, n1, n2, n3 = np.uint64(conn[e, 0]), np.uint64(conn[e, 1]), np.uint64(conn[e, 2]), np.uint64(conn[e, 3])
         f_int[n0, 0] += r[0]
         f_int[n0, 1] += r[1]
         f_int[n1, 0] += r[2]
