@@ -8,7 +8,7 @@ from detachwave.video import synthetic as sy
 from detachwave.video.pipeline import process_video
 from detachwave.video.writers import WRITERS
 
-analysis = pytest.importorskip("detachwave.analysis")
+import detachwave.analysis as analysis  # noqa: E402
 FRONT_SPEED = 17.1                  # m/s, c_R of E = 1.1 MPa: 0.86 px per frame
 NEEDS_FLAGS = {"avi", "mp4", "png-folder", "tiff-folder"}
 
