@@ -78,7 +78,40 @@ def solver_parameters(model, contact: ContactSpec, bulk_viscosity, damping: floa
     return par
 
 
-class Explicit:
+class ClockedState:
+    """What the 2D and 3D integrators share: the clock [t, dt, dt_prev, step] and the named state
+    arrays (``STATE``) that checkpoints save and restore."""
+
+    STATE: tuple[str, ...] = ()
+
+    @property
+    def time(self) -> float:
+        return float(self.clock[0])
+
+    @property
+    def dt(self) -> float:
+        return float(self.clock[1])
+
+    @property
+    def steps(self) -> int:
+        return int(self.clock[3])
+
+    def set_time_step(self, dt: float) -> None:
+        self.clock[1] = dt
+
+    def energy_time(self) -> float:
+        """The time of the reported energies: the start of the last step, t_n (s)."""
+        return float(self.clock[0] - self.clock[2])
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.STATE}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        for name in self.STATE:
+            getattr(self, name)[...] = arrays[name]
+
+
+class Explicit(ClockedState):
     """Central-difference integrator of one model with its constraints."""
 
     STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd", "vis")
@@ -116,22 +149,6 @@ class Explicit:
         self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
                                      stiffness_damping)
 
-    # ------------------------------------------------------------------ stepping
-    @property
-    def time(self) -> float:
-        return float(self.clock[0])
-
-    @property
-    def dt(self) -> float:
-        return float(self.clock[1])
-
-    @property
-    def steps(self) -> int:
-        return int(self.clock[3])
-
-    def set_time_step(self, dt: float) -> None:
-        self.clock[1] = dt
-
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
         inverted in step -(r + 1) of this call)."""
@@ -156,9 +173,6 @@ class Explicit:
         return {"ALLKE": ke, "ALLIE": ie, "ALLAE": ae, "ALLVD": vd, "ALLFD": fd, "ALLWK": wk,
                 "ETOTAL": ke + ie + vd + fd - wk}
 
-    def energy_time(self) -> float:
-        return float(self.clock[0] - self.clock[2])
-
     def current_stable_step(self, b1: float) -> float:
         """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1)."""
         x = self.model.mesh.nodes + self.u
@@ -168,11 +182,3 @@ class Explicit:
         diag = np.maximum(np.linalg.norm(xe[:, 2] - xe[:, 0], axis=1), np.linalg.norm(xe[:, 3] - xe[:, 1], axis=1))
         length = np.min(area / diag)
         return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))
-
-    # ------------------------------------------------------------------ checkpoints
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in self.STATE}
-
-    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
-        for name in self.STATE:
-            getattr(self, name)[...] = arrays[name]

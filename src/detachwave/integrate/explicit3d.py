@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from detachwave.integrate.explicit import ContactSpec, Prescribed, solver_parameters
+from detachwave.integrate.explicit import ClockedState, ContactSpec, Prescribed, solver_parameters
 from detachwave.kernels import step3d as K
 from detachwave.kernels.surface import energy_sums
 from detachwave.model3d import Model3D, h8_geometry
 
 
-class Explicit3D:
+class Explicit3D(ClockedState):
     """Central-difference integrator of one H8 model with its constraints (energies in J)."""
 
     STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd")
@@ -64,21 +64,6 @@ class Explicit3D:
                          p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
                          self.status, self.f_n, self.f_t, self.par, self.acc)
 
-    @property
-    def time(self) -> float:
-        return float(self.clock[0])
-
-    @property
-    def dt(self) -> float:
-        return float(self.clock[1])
-
-    @property
-    def steps(self) -> int:
-        return int(self.clock[3])
-
-    def set_time_step(self, dt: float) -> None:
-        self.clock[1] = dt
-
     def energies(self) -> dict[str, float]:
         """Energies (J) at the start of the last step, t_n = time - dt_prev (Abaqus names); kinetic
         0.5 m v_{n-1/2}.v_{n+1/2}, works without the halves booked over the step ahead."""
@@ -88,16 +73,6 @@ class Explicit3D:
         wk = float(self.acc[K.A_WK] - self.acc[K.A_WK_AHEAD])
         return {"ALLKE": ke, "ALLIE": es + ae, "ALLAE": ae, "ALLVD": vd, "ALLFD": fd, "ALLWK": wk,
                 "ETOTAL": ke + es + ae + vd + fd - wk}
-
-    def energy_time(self) -> float:
-        return float(self.clock[0] - self.clock[2])
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in self.STATE}
-
-    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
-        for name in self.STATE:
-            getattr(self, name)[...] = arrays[name]
 
     @property
     def tangential_force(self) -> tuple[float, float]:

@@ -160,6 +160,33 @@ def _update(u, v, vn, dt):
 
 
 @njit(cache=True)
+def predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
+                          t, dt, dt_prev, dt_avg):
+    """The predictor (with step-I mass damping) and the prescribed displacements of one step;
+    returns the substrate velocity at t + dt/2 for the contact correction (2D and 3D alike)."""
+    acc[A_WK_AHEAD] = 0.0
+    acc[A_FD_AHEAD] = 0.0
+    alpha = par[P_ALPHA] if t < par[P_T_ALPHA_END] else 0.0
+    _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha)
+    if alpha > 0.0:
+        acc[A_VD_DAMP] += _damping_work(mass, v, vn, alpha, dt_avg)
+    _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t + dt, dt, dt_prev, dt_avg, acc)
+    return substrate_velocity(par, t + 0.5 * dt)
+
+
+@njit(cache=True)
+def finish_step(u, v, vn, vs, clock, acc):
+    """Substrate bookkeeping, the position update and the clock of one step (2D and 3D alike)."""
+    dt = clock[1]
+    acc[A_SUB_X] += vs * dt
+    acc[A_SUB_V] = vs
+    _update(u, v, vn, dt)
+    clock[0] += dt
+    clock[2] = dt
+    clock[3] += 1
+
+
+@njit(cache=True)
 def _damping_work(mass, v, vn, alpha, dt_avg):
     s = 0.0
     for i in range(v.shape[0]):
@@ -202,22 +229,11 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_
             acc[A_VD] += 0.5 * dt_prev * work
         if not np.min(J_el) > 0.0:
             return -1 - taken
-        acc[A_WK_AHEAD] = 0.0
-        acc[A_FD_AHEAD] = 0.0
-        alpha = par[P_ALPHA] if t < par[P_T_ALPHA_END] else 0.0
-        _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha)
-        if alpha > 0.0:
-            acc[A_VD_DAMP] += _damping_work(mass, v, vn, alpha, dt_avg)
-        _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t + dt, dt, dt_prev, dt_avg, acc)
-        vs = substrate_velocity(par, t + 0.5 * dt)
+        vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
+                                   t, dt, dt_prev, dt_avg)
         if cand.shape[0] > 0:
             _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                      status, f_n, f_t, acc)
-        acc[A_SUB_X] += vs * dt
-        acc[A_SUB_V] = vs
-        _update(u, v, vn, dt)
-        clock[0] = t + dt
-        clock[2] = dt
-        clock[3] += 1
+        finish_step(u, v, vn, vs, clock, acc)
         taken += 1
     return taken

@@ -25,7 +25,7 @@ from detachwave.kernels.q4 import gather
 from detachwave.kernels.step import (  # noqa: E402,F401
     A_FD, A_FD_AHEAD, A_FN, A_FT, A_FTY, A_SUB_V, A_SUB_X, A_VD_DAMP, A_WK, A_WK_AHEAD, N_ACC, N_PAR,
     P_ALPHA, P_B1, P_B2, P_BETA, P_CD, P_DECAY, P_K, P_MU, P_MU_K, P_MU_S, P_PENALTY, P_RAMP, P_RHO,
-    P_T_ALPHA_END, P_T_SLIDE, P_V, _damping_work, _predict, _prescribe, _update, substrate_velocity)
+    P_T_ALPHA_END, P_T_SLIDE, P_V, finish_step, predict_and_prescribe)
 
 
 @njit(cache=True)
@@ -127,22 +127,11 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
             gather(fe, node_ptr, node_slot, f_int)
         if not np.min(J_el) > 0.0:
             return -1 - taken
-        acc[A_WK_AHEAD] = 0.0
-        acc[A_FD_AHEAD] = 0.0
-        alpha = par[P_ALPHA] if t < par[P_T_ALPHA_END] else 0.0
-        _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha)
-        if alpha > 0.0:
-            acc[A_VD_DAMP] += _damping_work(mass, v, vn, alpha, dt_avg)
-        _prescribe(u, v, vn, mass, pn, pd, pscale, pkind, pt0, pt1, t + dt, dt, dt_prev, dt_avg, acc)
-        vs = substrate_velocity(par, t + 0.5 * dt)
+        vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
+                                   t, dt, dt_prev, dt_avg)
         if cand.shape[0] > 0:
             _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                      status, f_n, f_t, acc)
-        acc[A_SUB_X] += vs * dt
-        acc[A_SUB_V] = vs
-        _update(u, v, vn, dt)
-        clock[0] = t + dt
-        clock[2] = dt
-        clock[3] += 1
+        finish_step(u, v, vn, vs, clock, acc)
         taken += 1
     return taken
