@@ -15,6 +15,7 @@ def _summary(ds, out_dir: Path) -> None:
 
     t0 = ds.attrs["sliding_start_time"]
     slide = ds.sel(time=slice(t0, None))
+    fu = ds.normal_force.attrs.get("units", "N/m")
     table = Table(title=f"detachwave run: {out_dir}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -24,12 +25,16 @@ def _summary(ds, out_dir: Path) -> None:
         ("wall time", f"{ds.attrs['wall_time']:.1f} s"),
         ("c_R / c_s / c_p", f"{ds.attrs['rayleigh_wave_speed']:.2f} / {ds.attrs['shear_wave_speed']:.2f} / "
                             f"{ds.attrs['longitudinal_wave_speed']:.2f} m/s"),
-        ("contact length at end of indentation", f"{float(ds.contact_length.sel(time=t0, method='nearest')) * 1e3:.2f} mm"),
-        ("normal force at end of indentation", f"{float(ds.normal_force.sel(time=t0, method='nearest')):.1f} N/m"),
+        ("contact length (centre line) at end of indentation" if "contact_area" in ds else
+         "contact length at end of indentation", f"{float(ds.contact_length.sel(time=t0, method='nearest')) * 1e3:.2f} mm"),
+        ("normal force at end of indentation", f"{float(ds.normal_force.sel(time=t0, method='nearest')):.1f} {fu}"),
     ]
+    if "contact_area" in ds:
+        rows.append(("contact area at end of indentation",
+                     f"{float(ds.contact_area.sel(time=t0, method='nearest')) * 1e6:.2f} mm^2"))
     if slide.sizes["time"] > 1:
         rows += [("mean normal / tangential force (sliding)",
-                  f"{float(slide.normal_force.mean()):.1f} / {float(slide.tangential_force.mean()):.1f} N/m"),
+                  f"{float(slide.normal_force.mean()):.1f} / {float(slide.tangential_force.mean()):.1f} {fu}"),
                  ("energy balance |ETOTAL| / ALLWK", f"{abs(float(ds.ETOTAL[-1])) / max(float(ds.ALLWK[-1]), 1e-30):.2%}"),
                  ("hourglass / internal energy (max)", f"{float(ds.ALLAE.max() / max(float(ds.ALLIE.max()), 1e-30)):.2%}")]
     for r in rows:
