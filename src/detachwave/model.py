@@ -14,8 +14,27 @@ _DN_DXI = 0.25 * np.array([[-1.0, 1.0, 1.0, -1.0],     # dN_A/dxi at the centroi
                            [-1.0, -1.0, 1.0, 1.0]])    # dN_A/deta
 
 
+class StableStep:
+    """The model's own stable step, shared by the Q4 and H8 models (needs ``material`` and the
+    per-element characteristic ``length`` (m))."""
+
+    @property
+    def dilatational_speed(self) -> float:
+        return self.material.wave_speeds().longitudinal
+
+    def stable_time_step(self, bulk_viscosity_linear: float = 0.0, stiffness_damping: float = 0.0) -> float:
+        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi) (s), before any safety factor, with the damping
+        ratio at the element's highest frequency xi = b1 + beta c_d / L_e."""
+        cd = self.dilatational_speed
+        xi = bulk_viscosity_linear + stiffness_damping * cd / self.length
+        return float(np.min(self.length / cd * (np.sqrt(1 + xi * xi) - xi)))
+
+    def critical_element(self) -> int:
+        return int(np.argmin(self.length))
+
+
 @dataclass(frozen=True)
-class Model:
+class Model(StableStep):
     """Arrays of a Q4 model (SI units; per unit depth in 2D).
 
     Attributes
@@ -42,20 +61,6 @@ class Model:
     node_ptr: np.ndarray
     node_slot: np.ndarray
     hourglass_coefficient: float
-
-    @property
-    def dilatational_speed(self) -> float:
-        return self.material.wave_speeds().longitudinal
-
-    def stable_time_step(self, bulk_viscosity_linear: float = 0.0, stiffness_damping: float = 0.0) -> float:
-        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi) (s), before any safety factor, with the damping
-        ratio at the element's highest frequency xi = b1 + beta c_d / L_e."""
-        cd = self.dilatational_speed
-        xi = bulk_viscosity_linear + stiffness_damping * cd / self.length
-        return float(np.min(self.length / cd * (np.sqrt(1 + xi * xi) - xi)))
-
-    def critical_element(self) -> int:
-        return int(np.argmin(self.length))
 
 
 def q4_geometry(nodes: np.ndarray, elements: np.ndarray):

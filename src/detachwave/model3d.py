@@ -14,7 +14,7 @@ import numpy as np
 from detachwave.kernels.h8 import ETA, HG, XI, ZETA
 from detachwave.material import NeoHookean
 from detachwave.mesh.mesh import Mesh
-from detachwave.model import node_slots
+from detachwave.model import StableStep, node_slots
 
 _GAUSS = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 # the 6 faces (outward normals by the right-hand rule)
@@ -22,7 +22,7 @@ FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3,
 
 
 @dataclass(frozen=True)
-class Model3D:
+class Model3D(StableStep):
     """Arrays of an H8 model (SI units).
 
     Attributes
@@ -55,20 +55,6 @@ class Model3D:
     def area(self) -> np.ndarray:
         """Alias of :attr:`volume` (the 2D model's per-element measure)."""
         return self.volume
-
-    @property
-    def dilatational_speed(self) -> float:
-        return self.material.wave_speeds().longitudinal
-
-    def stable_time_step(self, bulk_viscosity_linear: float = 0.0, stiffness_damping: float = 0.0) -> float:
-        """min_e (L_e / c_d) (sqrt(1 + xi^2) - xi) (s) before any safety factor, with the damping
-        ratio at the element's highest frequency xi = b1 + beta c_d / L_e."""
-        cd = self.dilatational_speed
-        xi = bulk_viscosity_linear + stiffness_damping * cd / self.length
-        return float(np.min(self.length / cd * (np.sqrt(1 + xi * xi) - xi)))
-
-    def critical_element(self) -> int:
-        return int(np.argmin(self.length))
 
 
 def _shape_gradients(xi: float, eta: float, zeta: float) -> np.ndarray:

@@ -23,3 +23,11 @@ def test_3d_run_writes_the_contract_and_contact_maps(tmp_path):
     assert np.all(np.diff(ds.contact_map_time.values) > 0)
     assert float(ds.contact_map.isel(map_time=-1).max()) == 1.0     # in contact at the end
     assert abs(float(ds.ETOTAL[-1])) < 0.01 * float(ds.ALLWK[-1])
+
+
+def test_3d_target_normal_force(tmp_path):
+    """The secant iteration on the depth works in 3D too (force in N)."""
+    overrides = [o for o in SMALL if "checkpoint" not in o] + ["loading.normal_force=5.0", "loading.sliding_velocity=0"]
+    ds = dw.simulate(dw.load_config(base=demo_base_3d(True), overrides=overrides), tmp_path / "r",
+                     progress=False, analyze=False)
+    assert abs(ds.attrs["normal_force_reached"] - 5.0) <= 0.05

@@ -62,6 +62,43 @@ def tributary_lengths(x: np.ndarray) -> np.ndarray:
     return trib
 
 
+def contact_spec(config: Config, material: NeoHookean, bottom: np.ndarray, tributary: np.ndarray,
+                 sched: Schedule) -> ContactSpec:
+    """The substrate, friction and enforcement of the config (penalty stiffness auto = 10 E*/h)."""
+    ct, ld = config.contact, config.loading
+    k_pen = 0.0
+    if ct.enforcement == "penalty":
+        k_pen = ct.penalty_stiffness or 10.0 * material.plane_strain_modulus / config.geometry.element_size_contact
+    return ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
+                       ld.sliding_velocity, sched.slide_start, ld.ramp_time, tributary)
+
+
+def stable_steps(config: Config, model, contact: ContactSpec, bottom: np.ndarray) -> tuple[float, float, float]:
+    """(beta of the mesh damping (s), elastic stable step (s), stable step with the penalty
+    springs (s, inf for kinematic contact)), before the safety factor."""
+    sv = config.solver
+    beta = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
+    stable = model.stable_time_step(sv.bulk_viscosity_linear, beta)
+    penalty_step = np.inf
+    if contact.penalty_stiffness > 0:
+        omega_pen = np.sqrt(np.max(contact.penalty_stiffness * contact.tributary / model.mass[bottom]))
+        penalty_step = 2.0 / np.sqrt((2.0 / stable) ** 2 + omega_pen ** 2)
+    return beta, stable, penalty_step
+
+
+def time_step(config: Config, stable: float, penalty_step: float, c_p: float) -> float:
+    """The step (s) to run with: safety x the stable one, or the user's if it is not above it."""
+    sv = config.solver
+    limit = min(stable, penalty_step)
+    if sv.time_step <= 0:
+        return sv.safety_factor * limit
+    if sv.time_step > limit and not sv.force_time_step:
+        raise UserInputError(f"solver.time_step = {sv.time_step:.4g} s is above the stable step {limit:.4g} s of "
+                             f"this mesh (element size {config.geometry.element_size_contact} m, c_p = {c_p:.4g} "
+                             "m/s); use 0 (automatic), a smaller step, or set solver.force_time_step = true")
+    return sv.time_step
+
+
 def build(config: Config) -> Setup:
     """Everything a run needs, validated (bad input -> UserInputError naming the key)."""
     mesh = generate.from_config(config.geometry)
@@ -71,33 +108,14 @@ def build(config: Config) -> Setup:
     sched = schedule_of(config)
     bottom = mesh.boundary("bottom")
     top = mesh.boundary("top")
-    ld, ct, sv = config.loading, config.contact, config.solver
+    ld, sv = config.loading, config.solver
 
     presc = (Prescribed.of(top, 0, 0.0) +
              Prescribed.of(top, 1, -ld.indentation_depth, kind=0, t0=0.0, t1=ld.indentation_time))
     trib = tributary_lengths(mesh.nodes[bottom, 0])
-    e_star = material.plane_strain_modulus
-    k_pen = 0.0
-    if ct.enforcement == "penalty":
-        k_pen = ct.penalty_stiffness or 10.0 * e_star / config.geometry.element_size_contact
-    contact = ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
-                          ld.sliding_velocity, sched.slide_start, ld.ramp_time, trib)
-
-    beta = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
-    stable = model.stable_time_step(sv.bulk_viscosity_linear, beta)
-    penalty_step = np.inf
-    if k_pen > 0:
-        omega_pen = np.sqrt(np.max(k_pen * trib / model.mass[bottom]))
-        penalty_step = 2.0 / np.sqrt((2.0 / stable) ** 2 + omega_pen ** 2)
-    limit = min(stable, penalty_step)
-    dt = sv.safety_factor * limit
-    if sv.time_step > 0:
-        if sv.time_step > limit and not sv.force_time_step:
-            raise UserInputError(f"solver.time_step = {sv.time_step:.4g} s is above the stable step "
-                                 f"{limit:.4g} s of this mesh (element size {config.geometry.element_size_contact} m, "
-                                 "c_p = {:.4g} m/s); use 0 (automatic), a smaller step, or set "
-                                 "solver.force_time_step = true".format(material.wave_speeds().longitudinal))
-        dt = sv.time_step
+    contact = contact_spec(config, material, bottom, trib, sched)
+    beta, stable, penalty_step = stable_steps(config, model, contact, bottom)
+    dt = time_step(config, stable, penalty_step, model.dilatational_speed)
     damping = ld.indentation_damping
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),

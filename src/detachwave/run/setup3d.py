@@ -13,7 +13,7 @@ from detachwave.integrate.explicit3d import Explicit3D
 from detachwave.mesh import generate3d
 from detachwave.model import build_model
 from detachwave.run.frames3d import bottom_faces
-from detachwave.run.setup import Setup, material_of, schedule_of
+from detachwave.run.setup import Setup, contact_spec, material_of, schedule_of, stable_steps, time_step
 
 # the paper's 3D case (configs/paper_3d.toml) and its quick variant, as config dicts
 DEMO_3D = {
@@ -43,29 +43,9 @@ def tributary_areas(nodes: np.ndarray, bottom: np.ndarray, faces: np.ndarray) ->
     return trib
 
 
-def time_step(config: Config, stable: float, penalty_step: float, c_p: float) -> float:
-    """The step (s) to run with: safety x the stable one, or the user's if it is not above it."""
-    sv = config.solver
-    limit = min(stable, penalty_step)
-    dt = sv.safety_factor * limit
-    if sv.time_step > 0:
-        if sv.time_step > limit and not sv.force_time_step:
-            raise UserInputError(f"solver.time_step = {sv.time_step:.4g} s is above the stable step {limit:.4g} s of "
-                                 f"this mesh (element size {config.geometry.element_size_contact} m, c_p = {c_p:.4g} "
-                                 "m/s); use 0 (automatic), a smaller step, or set solver.force_time_step = true")
-        dt = sv.time_step
-    if config.output.frame_interval < dt:
-        raise UserInputError(f"output.frame_interval = {config.output.frame_interval:.3g} s is shorter than the "
-                             f"time step {dt:.3g} s; use a frame interval >= the time step")
-    return dt
-
-
 def build3d(config: Config) -> Setup:
     """Everything a 3D run needs, validated (bad input -> UserInputError naming the key)."""
-    ld, ct, sv = config.loading, config.contact, config.solver
-    if ld.normal_force > 0:
-        raise UserInputError("loading.normal_force (a target load) is not supported by this version; "
-                             "give loading.indentation_depth instead")
+    ld, sv = config.loading, config.solver
     mesh = generate3d.from_config(config.geometry)
     quality = mesh.check()
     material = material_of(config)
@@ -75,17 +55,8 @@ def build3d(config: Config) -> Setup:
     presc = (Prescribed.of(top, 0, 0.0) + Prescribed.of(top, 1, 0.0) +
              Prescribed.of(top, 2, -ld.indentation_depth, kind=0, t0=0.0, t1=ld.indentation_time))
     trib = tributary_areas(mesh.nodes, bottom, bottom_faces(mesh.elements, bottom, mesh.n_nodes))
-    k_pen = 0.0
-    if ct.enforcement == "penalty":
-        k_pen = ct.penalty_stiffness or 10.0 * material.plane_strain_modulus / config.geometry.element_size_contact
-    contact = ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
-                          ld.sliding_velocity, sched.slide_start, ld.ramp_time, trib)
-    beta = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
-    stable = model.stable_time_step(sv.bulk_viscosity_linear, beta)
-    penalty_step = np.inf
-    if k_pen > 0:
-        omega_pen = np.sqrt(np.max(k_pen * trib / model.mass[bottom]))
-        penalty_step = 2.0 / np.sqrt((2.0 / stable) ** 2 + omega_pen ** 2)
+    contact = contact_spec(config, material, bottom, trib, sched)
+    beta, stable, penalty_step = stable_steps(config, model, contact, bottom)
     dt = time_step(config, stable, penalty_step, model.dilatational_speed)
     integrator = Explicit3D(model, dt, presc, contact,
                             bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
