@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
-import statistics
-import time
 
 import numpy as np
+
+import detachwave.run.bench as q4_bench
 
 
 def _case(n_elements: int, threads: int):
@@ -38,25 +37,8 @@ def _case(n_elements: int, threads: int):
 
 
 def run_benchmark(sizes, steps: int = 200, threads=(1, 2), repeats: int = 3) -> list[dict]:
-    """List of {elements, steps, threads, wall_s, element_cycles_per_s, compile_s, peak_rss_mib}."""
-    results = []
-    for n in sizes:
-        for th in threads:
-            mesh, ig = _case(n, th)
-            t0 = time.perf_counter()
-            ig.advance_to(np.inf, max_steps=2)
-            compile_s = time.perf_counter() - t0
-            walls = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                ig.advance_to(np.inf, max_steps=steps)
-                walls.append(time.perf_counter() - t0)
-            wall = statistics.median(walls)
-            results.append(dict(elements=mesh.n_elements, steps=steps, threads=th, wall_s=wall,
-                                element_cycles_per_s=mesh.n_elements * steps / wall, compile_s=compile_s,
-                                peak_rss_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
-            del mesh, ig
-    return results
+    """The Q4 benchmark's timing loop (detachwave.run.bench) on H8 blocks."""
+    return q4_bench.run_benchmark(sizes, steps, threads, repeats, case=_case)
 
 
 def main() -> None:

@@ -42,3 +42,13 @@ def test_exit_code_of_a_command_reaches_the_shell(monkeypatch):
     import detachwave.verification as ver
     monkeypatch.setattr(ver, "CHECKS", (lambda: ("always fails", 1.0, 2.0, 1e-3),))
     assert main(["verify"]) == 1
+
+
+def test_bench_json_has_the_documented_keys(capsys):
+    import json
+    assert main(["bench", "--sizes", "400", "--steps", "5", "--threads", "1", "--repeats", "1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert len(rows) == 1 and set(rows[0]) == {"elements", "steps", "threads", "wall_s", "element_cycles_per_s"}
+    r = rows[0]
+    assert r["steps"] == 5 and r["threads"] == 1
+    assert abs(r["element_cycles_per_s"] - r["elements"] * r["steps"] / r["wall_s"]) < 1e-6 * r["element_cycles_per_s"]

@@ -35,12 +35,17 @@ def _case(n_elements: int, threads: int):
     return mesh, ig
 
 
-def run_benchmark(sizes, steps: int = 2000, threads=(1, 2), repeats: int = 3) -> list[dict]:
-    """List of {elements, steps, threads, wall_s, element_cycles_per_s, compile_s} (median wall)."""
+def run_benchmark(sizes, steps: int = 2000, threads=(1, 2), repeats: int = 3, case=None) -> list[dict]:
+    """List of {elements, steps, threads, wall_s, element_cycles_per_s, compile_s, peak_rss_mib}
+    (median wall). ``case(n_elements, threads) -> (mesh, integrator)`` builds a case (default:
+    the Q4 block)."""
+    import resource
+
+    case = case or _case
     results = []
     for n in sizes:
         for th in threads:
-            mesh, ig = _case(n, th)
+            mesh, ig = case(n, th)
             t0 = time.perf_counter()
             ig.advance_to(np.inf, max_steps=2)           # compile (or load the cache) + warm up
             compile_s = time.perf_counter() - t0
@@ -51,7 +56,9 @@ def run_benchmark(sizes, steps: int = 2000, threads=(1, 2), repeats: int = 3) ->
                 walls.append(time.perf_counter() - t0)
             wall = statistics.median(walls)
             results.append(dict(elements=mesh.n_elements, steps=steps, threads=th, wall_s=wall,
-                                element_cycles_per_s=mesh.n_elements * steps / wall, compile_s=compile_s))
+                                element_cycles_per_s=mesh.n_elements * steps / wall, compile_s=compile_s,
+                                peak_rss_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
+            del mesh, ig
     return results
 
 
