@@ -70,9 +70,11 @@ def test_bar_pulse_speed_converges_under_refinement(rubber):
     assert rate > 1.5                        # second order in space (loosely)
 
 
-def rayleigh_pulse_speed(material, h, width=0.12, depth=0.06, stations=(0.03, 0.09), cells_per_pulse=20):
+def rayleigh_pulse_speed(material, h, width=0.12, depth=0.06, stations=(0.03, 0.09), cells_per_pulse=20,
+                         damping_ratio=0.0, bulk_viscosity=(0.0, 0.0)):
     """Vertical raised-cosine displacement pulse on the top surface at x = 0 (symmetry plane: ux = 0
-    on the left edge), peak arrival of uy at two surface stations. Returns (measured, c_R) (m/s)."""
+    on the left edge), peak arrival of uy at two surface stations. Returns (measured, c_R) (m/s).
+    ``damping_ratio``: the solver's mesh damping (ratio at the mesh's top frequency)."""
     mesh = block(width, depth, h)
     model = build_model(mesh, material, 0.05)
     ws = material.wave_speeds()
@@ -81,7 +83,9 @@ def rayleigh_pulse_speed(material, h, width=0.12, depth=0.06, stations=(0.03, 0.
     source = top[np.argmin(mesh.nodes[top, 0])]
     presc = (Prescribed.of(mesh.boundary("left"), 0, 0.0) + Prescribed.of(mesh.boundary("bottom"), 1, 0.0) +
              Prescribed.of([source], 1, -1e-3 * h, kind=1, t0=0.0, t1=T))
-    ig = Explicit(model, SAFETY * model.stable_time_step(), presc, bulk_viscosity=(0.0, 0.0))
+    beta = damping_ratio * model.length.min() / model.dilatational_speed
+    ig = Explicit(model, SAFETY * model.stable_time_step(bulk_viscosity[0], beta), presc,
+                  bulk_viscosity=bulk_viscosity, stiffness_damping=beta)
     idx = [top[np.argmin(np.abs(mesh.nodes[top, 0] - s))] for s in stations]
     x = mesh.nodes[idx, 0]
     t, u = run_histories(ig, idx, 1, x[1] / ws.rayleigh + 1.5 * T)
@@ -97,3 +101,13 @@ def test_rayleigh_pulse_speed_within_one_percent(rubber):
     # sqrt(90^2 + 120^2)/c_s = 1.58x the Rayleigh arrival; the right edge is 3 pulse lengths beyond x2.
     measured, theory = rayleigh_pulse_speed(rubber, 5e-4)
     assert measured == pytest.approx(theory, rel=0.01)
+
+
+def test_mesh_damping_does_not_change_the_rayleigh_speed(rubber):
+    """The cure of contact flicker (mesh damping ratio 0.2, the default, with the default bulk
+    viscosity) leaves the surface-wave speed within 1 % of c_R and within 0.5 % of the undamped
+    measurement: at the pulse's wavelength (20 elements) its damping ratio is ~pi 0.2 / 20 x c_R/c_p."""
+    plain, theory = rayleigh_pulse_speed(rubber, 5e-4)
+    damped, _ = rayleigh_pulse_speed(rubber, 5e-4, damping_ratio=0.2, bulk_viscosity=(0.06, 1.2))
+    assert damped == pytest.approx(theory, rel=0.01)
+    assert damped == pytest.approx(plain, rel=0.005)
