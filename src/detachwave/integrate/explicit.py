@@ -110,6 +110,31 @@ class ClockedState:
         for name in self.STATE:
             getattr(self, name)[...] = arrays[name]
 
+    def _init_state(self, model, dim: int, dt: float, prescribed, contact, bulk_viscosity, damping: float,
+                    damping_until: float, serial, stiffness_damping: float, friction_components: int) -> None:
+        """The state both integrators hold: nodal arrays (n_nodes, dim), per-element energies and
+        det F, the clock, the accumulators, the constraints and the ``par`` array."""
+        import numba
+
+        self.model = model
+        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
+        nn, ne = model.mesh.n_nodes, model.mesh.n_elements
+        self.u, self.v, self.vn = np.zeros((nn, dim)), np.zeros((nn, dim)), np.zeros((nn, dim))
+        self.f_ext, self.f_int = np.zeros((nn, dim)), np.zeros((nn, dim))
+        self.J_el = np.ones(ne)
+        self.e_strain, self.e_hg, self.e_vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
+        self.clock = np.array([0.0, dt, dt, 0.0])
+        self.acc = np.zeros(K.N_ACC)
+        self.prescribed = prescribed or Prescribed.empty()
+        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
+        nc = self.contact.nodes.size
+        self.status = np.zeros(nc, np.int64)
+        self.f_n = np.zeros(nc)
+        self.f_t = np.zeros(nc) if friction_components == 1 else np.zeros((nc, friction_components))
+        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
+        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
+                                     stiffness_damping)
+
 
 class Explicit(ClockedState):
     """Central-difference integrator of one model with its constraints."""
@@ -120,34 +145,12 @@ class Explicit(ClockedState):
                  contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
                  damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None,
                  stiffness_damping: float = 0.0):
-        self.model = model
-        import numba
-        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
-        mesh = model.mesh
-        nn, ne = mesh.n_nodes, mesh.n_elements
-        self.u = np.zeros((nn, 2))
-        self.v = np.zeros((nn, 2))
-        self.vn = np.zeros((nn, 2))
-        self.f_ext = np.zeros((nn, 2))
-        self.f_int = np.zeros((nn, 2))
+        self._init_state(model, 2, dt, prescribed, contact, bulk_viscosity, damping, damping_until, serial,
+                         stiffness_damping, friction_components=1)
+        ne = model.mesh.n_elements
         self.vis = np.zeros((ne, 6))          # the last step's generalized viscous stress per element
         self.e_work = np.zeros(ne)
         self.fe = np.zeros((ne, 4, 2))
-        self.J_el = np.ones(ne)
-        self.e_strain = np.zeros(ne)
-        self.e_hg = np.zeros(ne)
-        self.e_vd = np.zeros(ne)
-        self.clock = np.array([0.0, dt, dt, 0.0])
-        self.acc = np.zeros(K.N_ACC)
-        self.prescribed = prescribed or Prescribed.empty()
-        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
-        nc = self.contact.nodes.size
-        self.status = np.zeros(nc, np.int64)
-        self.f_n = np.zeros(nc)
-        self.f_t = np.zeros(nc)
-        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
-        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
-                                     stiffness_damping)
 
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from detachwave.integrate.explicit import ClockedState, ContactSpec, Prescribed, solver_parameters
+from detachwave.integrate.explicit import ClockedState, ContactSpec, Prescribed
 from detachwave.kernels import step3d as K
 from detachwave.kernels.surface import energy_sums
 from detachwave.model3d import Model3D, h8_geometry
@@ -26,27 +26,10 @@ class Explicit3D(ClockedState):
                  contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
                  damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None,
                  stiffness_damping: float = 0.0):
-        import numba
-
-        self.model = model
-        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
-        nn, ne = model.mesh.n_nodes, model.mesh.n_elements
-        self.u, self.v, self.vn = np.zeros((nn, 3)), np.zeros((nn, 3)), np.zeros((nn, 3))
-        self.f_ext, self.f_int = np.zeros((nn, 3)), np.zeros((nn, 3))
+        self._init_state(model, 3, dt, prescribed, contact, bulk_viscosity, damping, damping_until, serial,
+                         stiffness_damping, friction_components=2)
+        ne = model.mesh.n_elements
         self.fe = np.zeros((0, 8, 3) if self.serial else (ne, 8, 3))
-        self.J_el = np.ones(ne)
-        self.e_strain, self.e_hg, self.e_vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
-        self.clock = np.array([0.0, dt, dt, 0.0])
-        self.acc = np.zeros(K.N_ACC)
-        self.prescribed = prescribed or Prescribed.empty()
-        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
-        nc = self.contact.nodes.size
-        self.status = np.zeros(nc, np.int64)
-        self.f_n = np.zeros(nc)
-        self.f_t = np.zeros((nc, 2))
-        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
-        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
-                                     stiffness_damping)
 
     def _ensure_buffers(self) -> None:
         """The parallel assembly needs the element force buffer (allocated on first use)."""
