@@ -25,18 +25,19 @@ def compiled_with_viscous(model, u, v, b1=B1, b2=B2, beta=BETA, parallel=True, d
     m, mat = model, model.material
     ne, nn = m.mesh.n_elements, m.mesh.n_nodes
     f = np.zeros((nn, 2))
-    fe, J, e_work = np.zeros((ne, 4, 2)), np.zeros(ne), np.zeros(ne)
-    vis = np.zeros((ne, 6)) if vis is None else vis.copy()
+    fe, J, e_work = np.zeros((8, ne)), np.zeros(ne), np.zeros(ne)
+    state = q4.vis_state(ne) if vis is None else q4.vis_from_rows(vis)
     es, eh, vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
-    args = (m.mesh.nodes, u, v, m.mesh.elements, m.B, m.area, m.gamma, m.k_hg, m.length,
-            mat.shear_modulus, mat.bulk_modulus, mat.density, mat.wave_speeds().longitudinal, b1, b2, beta, dt, True)
+    conn, geo = q4.pack(m.mesh.elements, m.B, m.gamma, m.area, m.k_hg, m.length)
+    args = (u, v, conn, geo, mat.shear_modulus, mat.bulk_modulus, mat.density, mat.wave_speeds().longitudinal,
+            b1, b2, beta, dt, True)
     if parallel:
-        q4.element_forces(*args, fe, vis, e_work, J, es, eh, vd)
-        q4.gather(fe, m.node_ptr, m.node_slot, f)
+        q4.element_forces(*args, fe, state, e_work, J, es, eh, vd)
+        q4.gather_q4(fe, m.node_ptr, m.node_slot, f)
         work = float(np.sum(e_work))
     else:
-        work = q4.element_forces_scatter(*args, f, vis, J, es, eh, vd)
-    return f, J, es, eh, vd / dt, work, vis
+        work = q4.element_forces_scatter(*args, f, state, e_work, J, es, eh, vd)
+    return f, J, es, eh, vd / dt, work, q4.vis_rows(state, ne)
 
 
 def random_state(model, seed=3, du=0.1, dv=1.0):

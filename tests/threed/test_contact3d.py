@@ -42,16 +42,20 @@ def test_slip_at_an_angle_decelerates_against_the_slip(stiff, penalty):
     v0 = 0.5 * np.array([np.cos(0.5236), np.sin(0.5236), 0.0])
     ig.v[:] = ig.vn[:] = v0
     lowest = np.inf
+    friction = []
     while ig.time < 0.8e-3:
         ig.advance_to(ig.time + 2e-5)
         lowest = min(lowest, (mesh.nodes[:, 2] + ig.u[:, 2]).min())
+        friction.append(ig.tangential_force)
     v = _cm_velocity(ig, model)
     expected = np.linalg.norm(v0) - MU_K * G * ig.time
     assert np.linalg.norm(v[:2]) == pytest.approx(expected, rel=0.02)
     assert abs(np.arctan2(v[1], v[0]) - 0.5236) < 1e-2                 # elastic rocking: < 0.6 deg
     assert np.all(ig.status[ig.f_n > 0] == 2)
-    fx, fy = ig.tangential_force
-    assert abs(np.arctan2(-fy, -fx) - 0.5236) < 5e-2                  # friction opposes the slip
+    # friction opposes the slip: the mean of the sampled friction forces (one step's force is
+    # noisy with the penalty, whose normal force rings; its direction then moves with round-off)
+    fx, fy = np.mean(friction, axis=0)
+    assert abs(np.arctan2(-fy, -fx) - 0.5236) < 5e-2
     if penalty == 0.0:
         assert lowest >= -1e-12                                       # kinematic: no penetration
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from detachwave.kernels import step as K
+from detachwave.kernels.q4 import pack, vis_state
 from detachwave.kernels.surface import energy_sums
 from detachwave.model import Model
 
@@ -148,17 +149,19 @@ class Explicit(ClockedState):
         self._init_state(model, 2, dt, prescribed, contact, bulk_viscosity, damping, damping_until, serial,
                          stiffness_damping, friction_components=1)
         ne = model.mesh.n_elements
-        self.vis = np.zeros((ne, 6))          # the last step's generalized viscous stress per element
+        self.vis = vis_state(ne)              # the last step's generalized viscous stress per element
         self.e_work = np.zeros(ne)
-        self.fe = np.zeros((ne, 4, 2))
+        self.fe = np.zeros((8, ne))
+        self.conn, self.geo = pack(model.mesh.elements, model.B, model.gamma, model.area, model.k_hg,
+                                   model.length)
 
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
         inverted in step -(r + 1) of this call)."""
         m, mesh, p = self.model, self.model.mesh, self.prescribed
         return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, self.f_ext,
-                         self.f_int, self.vis, self.e_work, m.mass, mesh.elements, m.B, m.area, m.gamma, m.k_hg,
-                         m.length, self.fe, self.J_el, self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
+                         self.f_int, self.vis, self.e_work, m.mass, self.conn, self.geo, self.fe, self.J_el,
+                         self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
                          p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
                          self.status, self.f_n, self.f_t, self.par, self.acc)
 

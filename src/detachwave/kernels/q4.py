@@ -7,15 +7,82 @@ Local node numbering (counter-clockwise)::
     |  e   |        B[e, J, A] = dN_A/dX_J at the centroid (1/m), A0[e] the reference area (m^2)
     0 ---- 1        gamma[e, A] = h_A - (h . X_J) B[e, J, A],  h = (1, -1, 1, -1)
 
-Forces are per unit depth (N/m). Two assemblies give bit-identical nodal forces: a serial scatter
-(one thread, fastest here) and a parallel element pass + race-free node gather (several threads);
-both add a node's element contributions in ascending element order. The NumPy twins live in
-:mod:`detachwave.kernels.reference`.
+Forces are per unit depth (N/m). The kernels take the element data as a structure of arrays
+(:func:`pack`: element index last) and work in blocks of :data:`NB` elements whose arithmetic is
+branch-free, so that the compiler runs it in SIMD lanes across elements. Two assemblies give
+bit-identical nodal forces: a serial scatter (one thread) and a parallel element pass + race-free
+node gather (several threads); both add a node's element contributions in ascending element order.
+The NumPy twins live in :mod:`detachwave.kernels.reference`.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+
+
+# FMA contraction only (no reassociation), and no Python division-by-zero checks (error_model
+# "numpy"): the element loop then vectorizes (SIMD across elements); the serial and the parallel
+# assembly call the same compiled block, so their element forces are the same bits.
+_FM = {"contract"}
+NB = 128            # elements per block: the block's buffers stay in L1/L2 until scattered
+RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
+
+# rows of the packed element data (see :func:`pack`)
+G_BX, G_BY, G_GAMMA, G_A0, G_KHG, G_LE = 0, 4, 8, 12, 13, 14
+N_GEO = 15
+N_VIS = 6           # the generalized viscous stress kept per element (V11, V12, V21, V22, d1, d2)
+CBRT_RANGE = 0.25   # |det F - 1| below which :func:`inv_cbrt_poly` is exact to round-off
+
+
+@njit(cache=True)
+def n_blocks(n_el):
+    """Blocks of :data:`NB` elements that hold ``n_el`` elements."""
+    return (n_el + NB - 1) // NB
+
+
+def pack(elements, B, gamma, area, k_hg, length):
+    """The kernels' element layout: blocks of :data:`NB` elements, each block a structure of
+    arrays, flattened (``geo[(c N_GEO + row) NB + k]`` for element c NB + k). Flat 1D buffers with
+    compile-time row offsets are what lets the compiler vectorize the element loop (with 2D
+    arrays every row is a pointer of runtime stride and the alias checks give up).
+
+    Returns ``conn`` (4, n_el) int64 and ``geo`` (n_blocks N_GEO NB,) float64 with rows
+    ``G_BX + A`` = dN_A/dX (1/m), ``G_BY + A`` = dN_A/dY (1/m), ``G_GAMMA + A`` = gamma_A (1),
+    ``G_A0`` area (m^2), ``G_KHG`` hourglass stiffness (N/m^2), ``G_LE`` characteristic length (m);
+    the last block is padded with zeros.
+    """
+    ne = elements.shape[0]
+    nb = n_blocks(ne)
+    rows = np.zeros((N_GEO, nb * NB))
+    rows[G_BX:G_BX + 4, :ne] = B[:, 0, :].T
+    rows[G_BY:G_BY + 4, :ne] = B[:, 1, :].T
+    rows[G_GAMMA:G_GAMMA + 4, :ne] = gamma.T
+    rows[G_A0, :ne], rows[G_KHG, :ne], rows[G_LE, :ne] = area, k_hg, length
+    geo = np.zeros((nb, N_GEO, RS))
+    geo[:, :, :NB] = rows.reshape(N_GEO, nb, NB).transpose(1, 0, 2)
+    geo = geo.reshape(-1)
+    return np.ascontiguousarray(elements.T, dtype=np.int64), geo
+
+
+def vis_state(n_el: int) -> np.ndarray:
+    """Zeroed per-element viscous state (V: N/m, d: N/m) in the kernels' block layout
+    ((n_blocks N_VIS NB,), like ``geo``)."""
+    return np.zeros(n_blocks(n_el) * N_VIS * RS)
+
+
+def vis_rows(vis: np.ndarray, n_el: int) -> np.ndarray:
+    """The viscous state as (n_el, N_VIS) (a copy), for tests and diagnostics."""
+    return vis.reshape(-1, N_VIS, RS)[:, :, :NB].transpose(0, 2, 1).reshape(-1, N_VIS)[:n_el].copy()
+
+
+def vis_from_rows(rows: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`vis_rows`."""
+    ne = rows.shape[0]
+    full = np.zeros((n_blocks(ne), RS, N_VIS))
+    flat = np.zeros((n_blocks(ne) * NB, N_VIS))
+    flat[:ne] = rows
+    full[:, :NB] = flat.reshape(-1, NB, N_VIS)
+    return full.transpose(0, 2, 1).reshape(-1).copy()
 
 
 @njit(cache=True, inline="always")
@@ -40,9 +107,29 @@ def inv_cbrt(J):
     return 1.0 / np.cbrt(J)
 
 
-@njit(cache=True, inline="always")
-def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis):
-    """Internal forces of element e (scalar-in, scalar-out, inlined).
+@njit(cache=True, inline="always", fastmath=_FM)
+def inv_cbrt_poly(J):
+    """J^(-1/3), branch-free (so that a loop over elements vectorizes): degree-5 Taylor guess in
+    d = J - 1 (relative error < 3.2e-5 for |d| < 0.25) and two Newton steps on y^-3 = J (quadratic:
+    < 2e-9, then round-off, measured 3.3e-16). Not valid for |d| >= :data:`CBRT_RANGE`; the
+    element block redoes those elements with :func:`inv_cbrt`."""
+    d = J - 1.0
+    d2 = d * d
+    y = (1.0 - d * (1.0 / 3.0) + d2 * ((2.0 / 9.0) - d * (14.0 / 81.0))
+         + d2 * d2 * ((35.0 / 243.0) - d * (91.0 / 729.0)))
+    y = y * (4.0 - J * y * y * y) * (1.0 / 3.0)
+    return y * (4.0 - J * y * y * y) * (1.0 / 3.0)
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def q4_element(ue, ve, bx, by, g, A0, kh, Lc, mat, prev, exact):
+    """Internal forces of one element from its nodal displacements ``ue`` = (u0x, u0y, ..., u3y)
+    u_n (m) and velocities ``ve`` v_{n-1/2} (m/s), its geometry (tuples ``bx``, ``by``, ``g`` of 4:
+    B and gamma; A0, k_hg, Le as in :func:`pack`), ``mat`` = (mu, K, rho, cd, b1, b2, beta) and the
+    previous step's viscous stress ``prev`` (6) (tuples and scalars in, scalars out, inlined).
+
+    ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
+    returns zeros when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for SIMD loops).
 
     Returns
     -------
@@ -52,41 +139,44 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     viscous stress (V11, V12, V21, V22, d1, d2) = (A0 P_v, k beta gamma . v): the viscous part of
     the nodal forces is ``f_v,A = V B_A + d gamma_A``. The viscous stress is the bulk viscosity plus
     the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I), D = sym(dF/dt F^-1),
-    also on the hourglass modes. ``vis[e]`` holds the previous step's (V, d).
+    also on the hourglass modes.
+
+    F = I + H with H = du/dX (no cancellation against the reference positions) and the hourglass
+    modes q = gamma . u (gamma . X = 0).
 
     Booking the viscous work exactly. The discrete dissipation of central differences is
     sum_n f_v,n . (du_{n-1/2} + du_{n+1/2}) / 2 = sum_k dt_k / 2 (f_v,k + f_v,k+1) . v_{k+1/2}:
     the element pass of step n+1 sees v_{n+1/2} and both stresses, so it books the interval
-    [t_n, t_{n+1}] without any nodal array of viscous forces. Forces are zero when det F <= 0 (or NaN).
+    [t_n, t_{n+1}] without any nodal array of viscous forces. The viscous stress and this work do
+    not depend on J^(-1/3).
     """
-    F11 = F12 = F21 = F22 = 0.0
-    L11 = L12 = L21 = L22 = 0.0
-    q1 = q2 = 0.0
-    w1 = w2 = 0.0
-    for a in range(4):
-        n = np.uint64(conn[e, a])     # unsigned: no negative-index wraparound code
-        x1 = X[n, 0] + u[n, 0]
-        x2 = X[n, 1] + u[n, 1]
-        bx = B[e, 0, a]
-        by = B[e, 1, a]
-        F11 += x1 * bx
-        F12 += x1 * by
-        F21 += x2 * bx
-        F22 += x2 * by
-        L11 += v[n, 0] * bx
-        L12 += v[n, 0] * by
-        L21 += v[n, 1] * bx
-        L22 += v[n, 1] * by
-        g = gamma[e, a]
-        q1 += g * x1
-        q2 += g * x2
-        w1 += g * v[n, 0]
-        w2 += g * v[n, 1]
+    u0x, u0y, u1x, u1y, u2x, u2y, u3x, u3y = ue
+    v0x, v0y, v1x, v1y, v2x, v2y, v3x, v3y = ve
+    bx0, bx1, bx2, bx3 = bx
+    by0, by1, by2, by3 = by
+    g0, g1, g2, g3 = g
+    mu, K, rho, cd, b1, b2, beta = mat
+    p0, p1, p2, p3, p4, p5 = prev
+    F11 = 1.0 + (u0x * bx0 + u1x * bx1 + u2x * bx2 + u3x * bx3)
+    F12 = u0x * by0 + u1x * by1 + u2x * by2 + u3x * by3
+    F21 = u0y * bx0 + u1y * bx1 + u2y * bx2 + u3y * bx3
+    F22 = 1.0 + (u0y * by0 + u1y * by1 + u2y * by2 + u3y * by3)
+    L11 = v0x * bx0 + v1x * bx1 + v2x * bx2 + v3x * bx3
+    L12 = v0x * by0 + v1x * by1 + v2x * by2 + v3x * by3
+    L21 = v0y * bx0 + v1y * bx1 + v2y * bx2 + v3y * bx3
+    L22 = v0y * by0 + v1y * by1 + v2y * by2 + v3y * by3
+    q1 = g0 * u0x + g1 * u1x + g2 * u2x + g3 * u3x
+    q2 = g0 * u0y + g1 * u1y + g2 * u2y + g3 * u3y
+    w1 = g0 * v0x + g1 * v1x + g2 * v2x + g3 * v3x
+    w2 = g0 * v0y + g1 * v1y + g2 * v2y + g3 * v3y
     J = F11 * F22 - F12 * F21
-    if not J > 0.0:
-        z = 0.0
-        return z, z, z, z, z, z, z, z, J, z, z, z, z, z, z, z, z, z, z
-    c = inv_cbrt(J)
+    if exact:
+        if not J > 0.0:
+            z = 0.0
+            return z, z, z, z, z, z, z, z, J, z, z, z, z, z, z, z, z, z, z
+        c = inv_cbrt(J)
+    else:
+        c = inv_cbrt_poly(J)
     jm23 = c * c
     b11 = F11 * F11 + F12 * F12
     b22 = F21 * F21 + F22 * F22
@@ -98,7 +188,6 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     D22 = (L22 * F11 - L21 * F12) * iJ1
     D12 = 0.5 * ((L12 * F11 - L11 * F12) + (L21 * F22 - L22 * F21)) * iJ1
     trD = D11 + D22
-    Lc = Le[e]
     sig_v = rho * Lc * (b1 * cd - b2 * b2 * Lc * min(0.0, trD)) * trD
     # stiffness-proportional (Kelvin-Voigt) damping: sigma_d = beta (2 mu dev D + K tr D I)
     s11 = beta * (2.0 * mu * (D11 - trD / 3.0) + K * trD)
@@ -108,8 +197,8 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     t11 = mu * jm23 * (b11 - trb3) + p + J * s11
     t22 = mu * jm23 * (b22 - trb3) + p + J * s22
     t12 = mu * jm23 * b12 + J * s12
-    power = (sig_v * trD + s11 * D11 + s22 * D22 + 2.0 * s12 * D12) * J * A0[e]
-    iJ = A0[e] * iJ1
+    power = (sig_v * trD + s11 * D11 + s22 * D22 + 2.0 * s12 * D12) * J * A0
+    iJ = A0 * iJ1
     # viscous Kirchhoff stress (bulk viscosity + Kelvin-Voigt), kept apart to book its work exactly
     v11 = J * (sig_v + s11)
     v22 = J * (sig_v + s22)
@@ -122,97 +211,227 @@ def q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2,
     P12 = (t12 * F11 - t11 * F21) * iJ
     P21 = (t12 * F22 - t22 * F12) * iJ
     P22 = (t22 * F11 - t12 * F21) * iJ
-    kh = k_hg[e]
     power += beta * kh * (w1 * w1 + w2 * w2)     # the same Kelvin-Voigt damping on the hourglass modes
     psi_hg = 0.5 * kh * (q1 * q1 + q2 * q2)
     h1 = kh * (q1 + beta * w1)
     h2 = kh * (q2 + beta * w2)
     d1 = kh * beta * w1
     d2 = kh * beta * w2
-    g0, g1, g2, g3 = gamma[e, 0], gamma[e, 1], gamma[e, 2], gamma[e, 3]
-    b0x, b1x, b2x, b3x = B[e, 0, 0], B[e, 0, 1], B[e, 0, 2], B[e, 0, 3]
-    b0y, b1y, b2y, b3y = B[e, 1, 0], B[e, 1, 1], B[e, 1, 2], B[e, 1, 3]
-    psi = A0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    psi = A0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
     # work of this step's and the previous step's viscous nodal forces on v_{n-1/2}:
     # f_v . v = A0 P_v : (v (x) B) + d . (gamma . v) = V : L + d . w
-    work = ((V11 + vis[e, 0]) * L11 + (V12 + vis[e, 1]) * L12 + (V21 + vis[e, 2]) * L21
-            + (V22 + vis[e, 3]) * L22 + (d1 + vis[e, 4]) * w1 + (d2 + vis[e, 5]) * w2)
-    return (P11 * b0x + P12 * b0y + g0 * h1, P21 * b0x + P22 * b0y + g0 * h2,
-            P11 * b1x + P12 * b1y + g1 * h1, P21 * b1x + P22 * b1y + g1 * h2,
-            P11 * b2x + P12 * b2y + g2 * h1, P21 * b2x + P22 * b2y + g2 * h2,
-            P11 * b3x + P12 * b3y + g3 * h1, P21 * b3x + P22 * b3y + g3 * h2,
+    work = ((V11 + p0) * L11 + (V12 + p1) * L12 + (V21 + p2) * L21 + (V22 + p3) * L22
+            + (d1 + p4) * w1 + (d2 + p5) * w2)
+    return (P11 * bx0 + P12 * by0 + g0 * h1, P21 * bx0 + P22 * by0 + g0 * h2,
+            P11 * bx1 + P12 * by1 + g1 * h1, P21 * bx1 + P22 * by1 + g1 * h2,
+            P11 * bx2 + P12 * by2 + g2 * h1, P21 * bx2 + P22 * by2 + g2 * h2,
+            P11 * bx3 + P12 * by3 + g3 * h1, P21 * bx3 + P22 * by3 + g3 * h2,
             J, psi, psi_hg, power, work, V11, V12, V21, V22, d1, d2)
 
 
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _element(k, nod, geo, mat, vis, exact):
+    """:func:`q4_element` of element k of a block: ``nod``, ``geo`` and ``vis`` are the block's
+    buffers (views that start at the block, so that every index is provably >= 0 and the compiler
+    emits contiguous SIMD loads, not gathers)."""
+    g0 = k
+    p0 = k
+    ue = (nod[k], nod[RS + k], nod[2 * RS + k], nod[3 * RS + k],
+          nod[4 * RS + k], nod[5 * RS + k], nod[6 * RS + k], nod[7 * RS + k])
+    ve = (nod[8 * RS + k], nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k],
+          nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k], nod[15 * RS + k])
+    bx = (geo[g0], geo[g0 + RS], geo[g0 + 2 * RS], geo[g0 + 3 * RS])
+    by = (geo[g0 + 4 * RS], geo[g0 + 5 * RS], geo[g0 + 6 * RS], geo[g0 + 7 * RS])
+    g = (geo[g0 + 8 * RS], geo[g0 + 9 * RS], geo[g0 + 10 * RS], geo[g0 + 11 * RS])
+    prev = (vis[p0], vis[p0 + RS], vis[p0 + 2 * RS], vis[p0 + 3 * RS], vis[p0 + 4 * RS], vis[p0 + 5 * RS])
+    return q4_element(ue, ve, bx, by, g, geo[g0 + G_A0 * RS], geo[g0 + G_KHG * RS], geo[g0 + G_LE * RS],
+                      mat, prev, exact)
+
+
+N_OUT = 19          # rows of a block's result buffer ``out``: q4_element's 19 values
+
+
+@njit(cache=True)
+def scratch():
+    """The block buffers ``nod`` (16 RS,) and ``out`` (N_OUT RS,). Two allocations: slices of one
+    would be typed as arrays of any layout, whose runtime strides turn the SIMD loads into gathers."""
+    return np.empty(16 * RS), np.empty(N_OUT * RS)
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _redo_exact(n, nod, geo, mat, vis, out):
+    """The elements of a block with |det F - 1| >= CBRT_RANGE again, with the exact cube root
+    (their forces and energies; zeros where det F <= 0). Kept out of the SIMD loops (a separate
+    function: the compiler would otherwise compute it under a mask for every element)."""
+    for k in range(n):
+        J = out[8 * RS + k]
+        if not abs(J - 1.0) < CBRT_RANGE:
+            r = _element(k, nod, geo, mat, vis, True)
+            out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
+            out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
+            out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[9], r[10], r[11]
+            if not J > 0.0:
+                out[12 * RS + k] = out[13 * RS + k] = out[14 * RS + k] = out[15 * RS + k] = 0.0
+                out[16 * RS + k] = out[17 * RS + k] = out[18 * RS + k] = 0.0
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _gather_block(e0, n, u, v, conn, nod):
+    """The nodal displacements and velocities of elements e0 .. e0 + n - 1 into ``nod``."""
+    for k in range(n):
+        e = e0 + k
+        a0, a1, a2, a3 = np.uint64(conn[0, e]), np.uint64(conn[1, e]), np.uint64(conn[2, e]), np.uint64(conn[3, e])
+        nod[k], nod[RS + k], nod[2 * RS + k], nod[3 * RS + k] = u[a0, 0], u[a0, 1], u[a1, 0], u[a1, 1]
+        nod[4 * RS + k], nod[5 * RS + k], nod[6 * RS + k], nod[7 * RS + k] = u[a2, 0], u[a2, 1], u[a3, 0], u[a3, 1]
+        nod[8 * RS + k], nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k] = v[a0, 0], v[a0, 1], v[a1, 0], v[a1, 1]
+        nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k], nod[15 * RS + k] = v[a2, 0], v[a2, 1], v[a3, 0], v[a3, 1]
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _compute_block(n, nod, geo, mat, vis, out):
+    """The element arithmetic of a block, branch-free on contiguous buffers (SIMD lanes)."""
+    for k in range(n):
+        r = _element(k, nod, geo, mat, vis, False)
+        out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
+        out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
+        out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
+        out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
+        out[16 * RS + k], out[17 * RS + k], out[18 * RS + k] = r[16], r[17], r[18]
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_work, e_strain, e_hg, e_vd,
+                  nod, out):
+    """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into
+    ``out[(2 A + i) RS + k]`` (N/m), det F into ``J_el[e]``, the booked viscous power into
+    ``e_work[e]`` (W/m), this step's viscous stress into ``vis`` and, when ``with_energy``, the
+    energies (J/m) into ``e_strain``, ``e_hg``, ``e_vd`` (viscous power x dt). ``nod`` (16 RS,)
+    and ``out`` (N_OUT RS,) are scratch buffers (:func:`scratch`); ``mat`` = (mu, K, rho, cd,
+    b1, b2, beta).
+
+    Four steps: gather the nodal values (indirect, scalar); the element arithmetic, branch-free
+    on contiguous buffers (it runs in SIMD lanes); redo, with the exact cube root, the (rare)
+    elements with |det F - 1| >= :data:`CBRT_RANGE` (forces zero where det F <= 0; the viscous
+    stress and booked work do not depend on the cube root); copy the per-element results out.
+    Both assemblies call this one function, so their element forces are the same bits.
+    Returns the number of elements in the block.
+    """
+    e0 = c * NB
+    n = min(NB, ne - e0)
+    _gather_block(e0, n, u, v, conn, nod)
+    geo_c = geo[c * (N_GEO * RS):(c + 1) * (N_GEO * RS)]
+    vis_c = vis[c * (N_VIS * RS):(c + 1) * (N_VIS * RS)]
+    _compute_block(n, nod, geo_c, mat, vis_c, out)
+    bad = 0
+    for k in range(n):
+        if not abs(out[8 * RS + k] - 1.0) < CBRT_RANGE:
+            bad += 1
+    if bad > 0:
+        _redo_exact(n, nod, geo_c, mat, vis_c, out)
+    # views that start at the block: indices provably >= 0, so the copies are SIMD stores
+    J_c, w_c = J_el[e0:e0 + n], e_work[e0:e0 + n]
+    for k in range(n):
+        J_c[k] = out[8 * RS + k]
+        w_c[k] = out[12 * RS + k]
+    for i in range(N_VIS):
+        for k in range(n):
+            vis_c[i * RS + k] = out[(13 + i) * RS + k]
+    if with_energy:
+        s_c, h_c, d_c = e_strain[e0:e0 + n], e_hg[e0:e0 + n], e_vd[e0:e0 + n]
+        for k in range(n):
+            s_c[k] = out[9 * RS + k]
+            h_c[k] = out[10 * RS + k]
+            d_c[k] = out[11 * RS + k] * dt
+    return n
+
+
 @njit(cache=True, parallel=True)
-def element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
                    fe, vis, e_work, J_el, e_strain, e_hg, e_vd):
-    """Parallel element pass.
+    """Parallel element pass (blocks of :data:`NB` elements).
 
     Parameters
     ----------
-    X, u, v : (n_nodes, 2) float64
-        Reference positions (m), displacements u_n (m), velocities v_{n-1/2} (m/s).
-    conn : (n_el, 4) int64; B : (n_el, 2, 4); A0, k_hg, Le : (n_el,); gamma : (n_el, 4)
-        Connectivity, centroid gradients (1/m), areas (m^2), hourglass stiffness (N/m^2),
-        characteristic lengths (m), hourglass base vectors (1).
+    u, v : (n_nodes, 2) float64
+        Displacements u_n (m), velocities v_{n-1/2} (m/s).
+    conn : (4, n_el) int64; geo : flat float64
+        Connectivity and element data in the layout of :func:`pack`.
     mu, K, rho, cd, b1, b2, beta, dt : float
         Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), stiffness-
         proportional damping time (s), step (s).
 
-    Fills ``fe`` (n_el, 4, 2) element nodal forces (N/m), ``e_work`` (n_el,) the power of this and
-    the previous step's viscous forces on v_{n-1/2} (W/m), ``J_el`` (n_el,) det F, and when
+    Fills ``fe`` (8, n_el) element nodal forces (row 2 A + i, N/m), ``e_work`` (n_el,) the power of
+    this and the previous step's viscous forces on v_{n-1/2} (W/m), ``J_el`` (n_el,) det F, and when
     ``with_energy`` ``e_strain``/``e_hg`` (n_el,) (J/m) and ``e_vd`` (n_el,) = viscous power at
-    v_{n-1/2} x dt (J/m, a diagnostic). Updates ``vis`` (n_el, 6) to this step's viscous stress.
+    v_{n-1/2} x dt (J/m, a diagnostic). Updates ``vis`` (:func:`vis_state`) to this step's
+    viscous stress.
     """
-    for e in prange(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis)
-        fe[e, 0, 0], fe[e, 0, 1], fe[e, 1, 0], fe[e, 1, 1] = r[0], r[1], r[2], r[3]
-        fe[e, 2, 0], fe[e, 2, 1], fe[e, 3, 0], fe[e, 3, 1] = r[4], r[5], r[6], r[7]
-        J_el[e] = r[8]
-        e_work[e] = r[12]
-        vis[e, 0], vis[e, 1], vis[e, 2], vis[e, 3], vis[e, 4], vis[e, 5] = r[13], r[14], r[15], r[16], r[17], r[18]
-        if with_energy:
-            e_strain[e] = r[9]
-            e_hg[e] = r[10]
-            e_vd[e] = r[11] * dt
+    ne = conn.shape[1]
+    mat = (mu, K, rho, cd, b1, b2, beta)
+    for c in prange(n_blocks(ne)):
+        nod, out = scratch()
+        n = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_work, e_strain, e_hg, e_vd,
+                          nod, out)
+        for i in range(8):
+            for k in range(n):
+                fe[i, c * NB + k] = out[i * RS + k]
 
 
 @njit(cache=True)
-def element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                           f_int, vis, J_el, e_strain, e_hg, e_vd):
-    """Serial twin of :func:`element_forces` + :func:`gather`: scatters straight into ``f_int``
-    (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the gather), and
-    returns the sum over elements (ascending) of ``e_work`` (W/m)."""
+def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+                           f_int, vis, e_work, J_el, e_strain, e_hg, e_vd):
+    """Serial twin of :func:`element_forces` + :func:`gather_q4`: each block's forces are scattered
+    into ``f_int`` (n_nodes, 2), zeroed first, in ascending element order (bit-identical to the
+    gather); returns the sum over elements (ascending) of ``e_work`` (W/m)."""
     f_int[:] = 0.0
+    ne = conn.shape[1]
+    mat = (mu, K, rho, cd, b1, b2, beta)
+    nod, out = scratch()
     work = 0.0
-    for e in range(conn.shape[0]):
-        r = q4_element(e, X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, vis)
-        n0, n1, n2, n3 = np.uint64(conn[e, 0]), np.uint64(conn[e, 1]), np.uint64(conn[e, 2]), np.uint64(conn[e, 3])
-        f_int[n0, 0] += r[0]
-        f_int[n0, 1] += r[1]
-        f_int[n1, 0] += r[2]
-        f_int[n1, 1] += r[3]
-        f_int[n2, 0] += r[4]
-        f_int[n2, 1] += r[5]
-        f_int[n3, 0] += r[6]
-        f_int[n3, 1] += r[7]
-        J_el[e] = r[8]
-        work += r[12]
-        vis[e, 0], vis[e, 1], vis[e, 2], vis[e, 3], vis[e, 4], vis[e, 5] = r[13], r[14], r[15], r[16], r[17], r[18]
-        if with_energy:
-            e_strain[e] = r[9]
-            e_hg[e] = r[10]
-            e_vd[e] = r[11] * dt
+    for c in range(n_blocks(ne)):
+        n = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_work, e_strain, e_hg, e_vd,
+                          nod, out)
+        for k in range(n):
+            e = c * NB + k
+            n0, n1, n2, n3 = np.uint64(conn[0, e]), np.uint64(conn[1, e]), np.uint64(conn[2, e]), np.uint64(conn[3, e])
+            f_int[n0, 0] += out[k]
+            f_int[n0, 1] += out[RS + k]
+            f_int[n1, 0] += out[2 * RS + k]
+            f_int[n1, 1] += out[3 * RS + k]
+            f_int[n2, 0] += out[4 * RS + k]
+            f_int[n2, 1] += out[5 * RS + k]
+            f_int[n3, 0] += out[6 * RS + k]
+            f_int[n3, 1] += out[7 * RS + k]
+            work += out[12 * RS + k]
     return work
 
 
 @njit(cache=True, parallel=True)
-def gather(fe, node_ptr, node_slot, f_int):
-    """Race-free assembly: node n sums the slots ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (flat
-    indices e * n_per + a into ``fe``) in ascending element order.
+def gather_q4(fe, node_ptr, node_slot, f_int):
+    """Race-free assembly of :func:`element_forces`' ``fe`` (8, n_el): node n sums the slots
+    ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (e * 4 + A) in ascending element order.
 
-    Fills ``f_int`` (n_nodes, dim), N/m.
+    Fills ``f_int`` (n_nodes, 2), N/m.
+    """
+    for n in prange(f_int.shape[0]):
+        s0 = 0.0
+        s1 = 0.0
+        for k in range(node_ptr[n], node_ptr[n + 1]):
+            s = node_slot[k]
+            e, a = s >> 2, s & 3
+            s0 += fe[2 * a, e]
+            s1 += fe[2 * a + 1, e]
+        f_int[n, 0] = s0
+        f_int[n, 1] = s1
+
+
+@njit(cache=True, parallel=True)
+def gather(fe, node_ptr, node_slot, f_int):
+    """Race-free assembly of element forces ``fe`` (n_el, n_per, dim) (the H8 layout): node n
+    sums the slots ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (flat indices e * n_per + a) in
+    ascending element order.
+
+    Fills ``f_int`` (n_nodes, dim), N.
     """
     flat = fe.reshape(-1, fe.shape[2])
     dim = fe.shape[2]

@@ -2,7 +2,7 @@ r"""Compiled central-difference time stepping with lumped mass (plane strain Q4)
 
 One step, n -> n+1, is made of named sub-steps::
 
-    forces      f_int(u_n, v_{n-1/2})                       element_forces + gather
+    forces      f_int(u_n, v_{n-1/2})                       element_forces + gather_q4
     predictor   v* = v_{n-1/2} + dt_avg (f_ext - f_int)/m   (mass damping alpha in step I)
     constraints prescribed displacements, then the contact correction on candidate nodes
     update      u_{n+1} = u_n + dt v_{n+1/2}
@@ -18,7 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from detachwave.kernels.q4 import element_forces, element_forces_scatter, gather
+from detachwave.kernels.q4 import element_forces, element_forces_scatter, gather_q4
+
+_FM = {"contract"}     # FMA contraction, no reassociation (see kernels.q4)
 
 # --- par indices ---
 P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
@@ -63,18 +65,28 @@ def substrate_velocity(par, t):
     return par[P_V] * smooth_step((t - par[P_T_SLIDE]) / par[P_RAMP])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FM, error_model="numpy")
 def _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha):
-    """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed."""
+    """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed
+    (|w| < 1e-200 -> 0; NaN stays NaN). Unrolled per dimension so that the node loop vectorizes."""
     c0 = 1.0 - 0.5 * alpha * dt_avg
     c1 = 1.0 / (1.0 + 0.5 * alpha * dt_avg)
-    for i in range(v.shape[0]):
-        inv_m = dt_avg / mass[i]
-        for d in range(v.shape[1]):
-            w = (c0 * v[i, d] + inv_m * (f_ext[i, d] - f_int[i, d])) * c1
-            if abs(w) < 1e-200:
-                w = 0.0
-            vn[i, d] = w
+    if v.shape[1] == 2:
+        for i in range(v.shape[0]):
+            s = dt_avg / mass[i]
+            w0 = (c0 * v[i, 0] + s * (f_ext[i, 0] - f_int[i, 0])) * c1
+            w1 = (c0 * v[i, 1] + s * (f_ext[i, 1] - f_int[i, 1])) * c1
+            vn[i, 0] = 0.0 if abs(w0) < 1e-200 else w0
+            vn[i, 1] = 0.0 if abs(w1) < 1e-200 else w1
+    else:
+        for i in range(v.shape[0]):
+            s = dt_avg / mass[i]
+            w0 = (c0 * v[i, 0] + s * (f_ext[i, 0] - f_int[i, 0])) * c1
+            w1 = (c0 * v[i, 1] + s * (f_ext[i, 1] - f_int[i, 1])) * c1
+            w2 = (c0 * v[i, 2] + s * (f_ext[i, 2] - f_int[i, 2])) * c1
+            vn[i, 0] = 0.0 if abs(w0) < 1e-200 else w0
+            vn[i, 1] = 0.0 if abs(w1) < 1e-200 else w1
+            vn[i, 2] = 0.0 if abs(w2) < 1e-200 else w2
 
 
 @njit(cache=True)
@@ -148,15 +160,27 @@ def _contact(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_a
     acc[A_FT] = ft_sum
 
 
+@njit(cache=True, fastmath=_FM)
+def _move(u, vn, dt):
+    """u += dt vn (vn = v_{n+1/2}); the caller then swaps the roles of its v and vn arrays."""
+    uf = u.reshape(-1)
+    vf = vn.reshape(-1)
+    for i in range(uf.shape[0]):
+        uf[i] += dt * vf[i]
+
+
 @njit(cache=True)
-def _update(u, v, vn, dt):
-    """u += dt vn, then swap v <-> vn so that v holds v_{n+1/2} and vn keeps v_{n-1/2}."""
-    for i in range(u.shape[0]):
-        for d in range(u.shape[1]):
-            w = vn[i, d]
-            u[i, d] += dt * w
-            vn[i, d] = v[i, d]
-            v[i, d] = w
+def restore_roles(v, vn, swapped):
+    """After an odd number of role swaps the caller's ``v`` array holds v_{n-1/2}: swap the
+    contents back so that ``v`` holds v_{n+1/2} and ``vn`` v_{n-1/2} again (``v``/``vn`` here are
+    the loop's current references)."""
+    if swapped:
+        vf = v.reshape(-1)
+        wf = vn.reshape(-1)
+        for i in range(vf.shape[0]):
+            a = vf[i]
+            vf[i] = wf[i]
+            wf[i] = a
 
 
 @njit(cache=True)
@@ -175,12 +199,14 @@ def predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, p
 
 
 @njit(cache=True)
-def finish_step(u, v, vn, vs, clock, acc):
-    """Substrate bookkeeping, the position update and the clock of one step (2D and 3D alike)."""
+def finish_step(u, vn, vs, clock, acc):
+    """Substrate bookkeeping, the position update u += dt v_{n+1/2} and the clock of one step (2D
+    and 3D alike). The caller then swaps its ``v``/``vn`` references (no copy) and, before it
+    returns, calls :func:`restore_roles`."""
     dt = clock[1]
     acc[A_SUB_X] += vs * dt
     acc[A_SUB_V] = vs
-    _update(u, v, vn, dt)
+    _move(u, vn, dt)
     clock[0] += dt
     clock[2] = dt
     clock[3] += 1
@@ -198,17 +224,21 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 
 @njit(cache=True)
 def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_work, mass,
-            conn, B, A0, gamma, k_hg, Le, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
+            conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken.
 
+    ``conn`` (4, n_el), ``geo``: the element layout of :func:`detachwave.kernels.q4.pack`; ``vis``
+    the last step's viscous stress (:func:`detachwave.kernels.q4.vis_state`); ``fe`` (8, n_el) (parallel assembly only).
     ``serial`` selects the one-thread scatter assembly (else parallel elements + node gather; the
     two give bit-identical forces).
     ``clock`` = [t, dt, dt_prev, step]. On return ``v`` holds v_{n+1/2} of the last step and ``vn``
     v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg hold the
     energies at the start of the last step. Stops early when an element inverts (J <= 0 or NaN).
+    Inside the loop ``v`` and ``vn`` swap roles every step (no copy).
     """
     taken = 0
+    swapped = False
     mu, K, rho, cd, b1, b2 = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
     beta = par[P_BETA]
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
@@ -216,24 +246,28 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
         if serial:
-            work = element_forces_scatter(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta,
-                                          dt_avg, last, f_int, vis, J_el, e_strain, e_hg, e_vd)
+            work = element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
+                                          f_int, vis, e_work, J_el, e_strain, e_hg, e_vd)
         else:
-            element_forces(X, u, v, conn, B, A0, gamma, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
-                           last, fe, vis, e_work, J_el, e_strain, e_hg, e_vd)
-            gather(fe, node_ptr, node_slot, f_int)
+            element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
+                           fe, vis, e_work, J_el, e_strain, e_hg, e_vd)
+            gather_q4(fe, node_ptr, node_slot, f_int)
             work = 0.0
             for e in range(e_work.shape[0]):         # ascending: the same sum as the scatter's
                 work += e_work[e]
         if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
             acc[A_VD] += 0.5 * dt_prev * work
         if not np.min(J_el) > 0.0:
+            restore_roles(v, vn, swapped)
             return -1 - taken
         vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
                                    t, dt, dt_prev, dt_avg)
         if cand.shape[0] > 0:
             _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                      status, f_n, f_t, acc)
-        finish_step(u, v, vn, vs, clock, acc)
+        finish_step(u, vn, vs, clock, acc)
+        v, vn = vn, v
+        swapped = not swapped
         taken += 1
+    restore_roles(v, vn, swapped)
     return taken

@@ -25,7 +25,7 @@ from detachwave.kernels.q4 import gather
 from detachwave.kernels.step import (  # noqa: E402,F401
     A_FD, A_FD_AHEAD, A_FN, A_FT, A_FTY, A_SUB_V, A_SUB_X, A_VD_DAMP, A_WK, A_WK_AHEAD, N_ACC, N_PAR,
     P_ALPHA, P_B1, P_B2, P_BETA, P_CD, P_DECAY, P_K, P_MU, P_MU_K, P_MU_S, P_PENALTY, P_RAMP, P_RHO,
-    P_T_ALPHA_END, P_T_SLIDE, P_V, finish_step, predict_and_prescribe)
+    P_T_ALPHA_END, P_T_SLIDE, P_V, finish_step, predict_and_prescribe, restore_roles)
 
 
 @njit(cache=True)
@@ -113,6 +113,7 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
     energies at the start of the last step.
     """
     taken = 0
+    swapped = False
     mu, K, rho, cd, b1, b2, beta = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2], par[P_BETA]
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
@@ -126,12 +127,16 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
                            last, fe, J_el, e_strain, e_hg, e_vd)
             gather(fe, node_ptr, node_slot, f_int)
         if not np.min(J_el) > 0.0:
+            restore_roles(v, vn, swapped)
             return -1 - taken
         vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
                                    t, dt, dt_prev, dt_avg)
         if cand.shape[0] > 0:
             _contact(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                      status, f_n, f_t, acc)
-        finish_step(u, v, vn, vs, clock, acc)
+        finish_step(u, vn, vs, clock, acc)
+        v, vn = vn, v                               # roles swap, no copy (restored on return)
+        swapped = not swapped
         taken += 1
+    restore_roles(v, vn, swapped)
     return taken

@@ -2,7 +2,10 @@
 
 The bottom surface is a set of quads ``faces`` (n_f, 4) whose entries index the bottom node list
 (so that ``status[faces[f, a]]`` is a corner's contact status); a node's contact indicator is
-1 when its status is stick or slip, 0 when open, and it is interpolated inside the faces.
+1 when its status is stick or slip, or (``tol > 0``) when its height above the substrate z = 0 is
+below ``tol`` (m; the 2D ``output.contact_tolerance``: element-scale micro-gaps of open nodes count
+as contact), else 0; it is interpolated inside the faces. ``tol = 0`` is the raw status exactly.
+The contact map keeps the raw status.
 """
 from __future__ import annotations
 
@@ -10,8 +13,14 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _indicator(status, z, tol):
+    """Contact indicator (1.0 / 0.0) of a node of status ``status`` at height ``z`` (m)."""
+    return 1.0 if status > 0 or (tol > 0.0 and z < tol) else 0.0
+
+
 @njit(cache=True)
-def sample_line(X, u, status, line, grid, contact_out, gap_out):
+def sample_line(X, u, status, line, grid, tol, contact_out, gap_out):
     """Contact fraction and gap along a node line of the bottom (the centre line y = 0).
 
     Parameters
@@ -20,6 +29,8 @@ def sample_line(X, u, status, line, grid, contact_out, gap_out):
     status : (n_l,) contact status of the line nodes (0 open, 1 stick, 2 slip)
     line : (n_l,) node ids sorted by reference x
     grid : (n_x,) increasing lab-frame x positions (m)
+    tol : float
+        Gap (m) below which an open node counts as in contact; 0 = status only.
 
     Fills ``contact_out`` (n_x,) (piecewise-linear contact indicator, 0 outside the body) and
     ``gap_out`` (n_x,) (height above the substrate, m; 0 in contact, NaN outside the body).
@@ -30,13 +41,15 @@ def sample_line(X, u, status, line, grid, contact_out, gap_out):
     non-positive minimum means the surface folds onto itself).
     """
     nl = line.shape[0]
+    c = np.empty(nl)
+    for k in range(nl):
+        c[k] = _indicator(status[k], X[line[k], 2] + u[line[k], 2], tol)
     length, min_dx, k_min = 0.0, np.inf, -1
     for k in range(nl - 1):
         i, j = line[k], line[k + 1]
         dx = (X[j, 0] + u[j, 0]) - (X[i, 0] + u[i, 0])
         dz = (X[j, 2] + u[j, 2]) - (X[i, 2] + u[i, 2])
-        c = 0.5 * ((1.0 if status[k] > 0 else 0.0) + (1.0 if status[k + 1] > 0 else 0.0))
-        length += np.sqrt(dx * dx + dz * dz) * c
+        length += np.sqrt(dx * dx + dz * dz) * 0.5 * (c[k] + c[k + 1])
         if dx < min_dx:
             min_dx, k_min = dx, k
     k = 0
@@ -50,21 +63,25 @@ def sample_line(X, u, status, line, grid, contact_out, gap_out):
         if xg < xi or xg > xj or xj <= xi:
             continue
         w = (xg - xi) / (xj - xi)
-        ci = 1.0 if status[k] > 0 else 0.0
-        cj = 1.0 if status[k + 1] > 0 else 0.0
+        ci, cj = c[k], c[k + 1]
         contact_out[g] = (1.0 - w) * ci + w * cj
         gap_out[g] = (1.0 - w) * max(X[i, 2] + u[i, 2], 0.0) * (1.0 - ci) + w * max(X[j, 2] + u[j, 2], 0.0) * (1.0 - cj)
     return length, min_dx, k_min
 
 
 @njit(cache=True)
-def surface_sums(X, u, status, bottom, faces, weights):
+def surface_sums(X, u, status, bottom, faces, weights, tol):
     """(contact area (m^2), weighted contact fraction) of the bottom surface.
 
     The area sums each face's current area times the mean indicator of its 4 corners; the
     fraction is sum_k weights[k] c_k / sum_k weights[k] over the bottom nodes (``weights`` (n_b,),
-    e.g. the scratch band's quadrature weights).
+    e.g. the scratch band's quadrature weights). ``status`` (n_b,) is the bottom nodes' status and
+    ``tol`` (m) the gap below which an open node counts as in contact (0 = status only).
     """
+    nb = bottom.shape[0]
+    ind = np.empty(nb)
+    for k in range(nb):
+        ind[k] = _indicator(status[k], X[bottom[k], 2] + u[bottom[k], 2], tol)
     area = 0.0
     for f in range(faces.shape[0]):
         a, b, c, d = bottom[faces[f, 0]], bottom[faces[f, 1]], bottom[faces[f, 2]], bottom[faces[f, 3]]
@@ -73,13 +90,11 @@ def surface_sums(X, u, status, bottom, faces, weights):
         q0, q1, q2 = (X[d, 0] + u[d, 0] - X[b, 0] - u[b, 0], X[d, 1] + u[d, 1] - X[b, 1] - u[b, 1],
                       X[d, 2] + u[d, 2] - X[b, 2] - u[b, 2])
         cross = np.sqrt((p1 * q2 - p2 * q1) ** 2 + (p2 * q0 - p0 * q2) ** 2 + (p0 * q1 - p1 * q0) ** 2)
-        n_in = 0
-        for a_ in range(4):
-            n_in += 1 if status[faces[f, a_]] > 0 else 0
+        n_in = ind[faces[f, 0]] + ind[faces[f, 1]] + ind[faces[f, 2]] + ind[faces[f, 3]]
         area += 0.5 * cross * 0.25 * n_in
     num = den = 0.0
     for k in range(weights.shape[0]):
-        num += weights[k] * (1.0 if status[k] > 0 else 0.0)
+        num += weights[k] * ind[k]
         den += weights[k]
     return area, num / den if den > 0 else 0.0
 

@@ -1,7 +1,8 @@
 """ParaView field output: ``fields.pvd`` (a time collection) + one ``fields_NNNNN.vtu`` per output
-time, with displacement and velocity (2D vectors padded to three components), the Cauchy stress
-(cell data, 3x3) and the contact status of the lower surface nodes (-1 not a contact candidate,
-0 open, 1 stick, 2 slip)."""
+time, with displacement and velocity (m, m/s; 2D vectors padded to three components), the Cauchy
+stress (Pa, cell data, 3x3 flattened to 9, at the element centroids) and the contact status of the
+lower surface nodes (-1 not a contact candidate, 0 open, 1 stick, 2 slip). Q4 meshes are written as
+``quad`` cells, H8 meshes as ``hexahedron`` cells (the H8 node order is VTK's)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,18 +12,44 @@ import meshio
 import numpy as np
 
 
+def neo_hookean_cauchy(material, F: np.ndarray) -> np.ndarray:
+    """Cauchy stress (Pa) of the compressible Neo-Hookean solid (Abaqus form) for deformation
+    gradients F (n, 3, 3): ``sigma = tau / J``, ``tau = mu dev(J^-2/3 F F^T) + K J (J - 1) I``."""
+    J = np.linalg.det(F)
+    b = np.einsum("eik,ejk->eij", F, F) * J[:, None, None] ** (-2.0 / 3.0)
+    dev = b - np.trace(b, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+    tau = material.shear_modulus * dev + (material.bulk_modulus * J * (J - 1.0))[:, None, None] * np.eye(3)
+    return tau / J[:, None, None]
+
+
 def cauchy_stress_q4(model, u: np.ndarray) -> np.ndarray:
-    """Cauchy stress (Pa) at the element centroids, (n_el, 3, 3), plane strain (F33 = 1)."""
-    mesh, mat = model.mesh, model.material
+    """Cauchy stress (Pa) at the Q4 centroids, (n_el, 3, 3), plane strain (F33 = 1).
+
+    model : the 2D :class:`~detachwave.model.Model`; u : (n_nodes, 2) displacements (m).
+    """
+    mesh = model.mesh
     x = (mesh.nodes + u)[mesh.elements]                          # (ne, 4, 2)
     F = np.zeros((mesh.n_elements, 3, 3))
     F[:, :2, :2] = np.einsum("eai,eja->eij", x, model.B)
     F[:, 2, 2] = 1.0
-    J = np.linalg.det(F)
-    b = np.einsum("eik,ejk->eij", F, F) * J[:, None, None] ** (-2.0 / 3.0)
-    dev = b - np.trace(b, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
-    tau = mat.shear_modulus * dev + (mat.bulk_modulus * J * (J - 1.0))[:, None, None] * np.eye(3)
-    return tau / J[:, None, None]
+    return neo_hookean_cauchy(model.material, F)
+
+
+def cauchy_stress_h8(model, u: np.ndarray) -> np.ndarray:
+    """Cauchy stress (Pa) at the H8 centroids, (n_el, 3, 3).
+
+    model : the :class:`~detachwave.model3d.Model3D`; u : (n_nodes, 3) displacements (m). F is the
+    one-point (uniform-gradient) deformation gradient ``F_ij = sum_A x_Ai B_jA`` the H8 kernel uses,
+    exact for a homogeneous deformation on any hexahedron.
+    """
+    mesh = model.mesh
+    x = (mesh.nodes + u)[mesh.elements]                          # (ne, 8, 3)
+    return neo_hookean_cauchy(model.material, np.einsum("eai,eja->eij", x, model.B))
+
+
+def cauchy_stress(model, u: np.ndarray) -> np.ndarray:
+    """Cauchy stress (Pa) at the element centroids (n_el, 3, 3): H8 or Q4 by the element type."""
+    return (cauchy_stress_h8 if model.mesh.elements.shape[1] == 8 else cauchy_stress_q4)(model, u)
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -43,7 +70,7 @@ class FieldWriter:
         s, ig = self.setup, self.setup.integrator
         status = np.full(s.mesh.n_nodes, -1.0)
         status[s.bottom] = ig.status
-        stress = s.stress_fn(ig.u) if hasattr(s, "stress_fn") else cauchy_stress_q4(s.model, ig.u)
+        stress = cauchy_stress(s.model, ig.u)
         name = f"fields_{len(self.entries):05d}.vtu"
         meshio.Mesh(self.points, [(self.cell_type, s.mesh.elements)],
                     point_data={"displacement": _pad3(ig.u), "velocity": _pad3(ig.v), "contact_status": status},

@@ -43,8 +43,12 @@ def band_weights(nodes: np.ndarray, bottom: np.ndarray, faces: np.ndarray, half_
 class FrameSampler3D:
     """Fills one 3D frame's record from a Setup (buffers reused); the 2D sampler's interface.
 
-    ``fold_at`` indexes ``setup.bottom``; ``centre_line_status()`` is the contact status along
-    the centre line (what the "before the first wave" snapshot looks at).
+    ``fold_at`` indexes ``setup.bottom``; ``centre_line_status()`` is the raw contact status along
+    the centre line (what the "before the first wave" snapshot looks at). ``tol`` (m) =
+    ``output.contact_tolerance * geometry.element_size_contact``: open bottom nodes less than ``tol``
+    above the substrate count as contact in ``contact(time, x)``, ``contact_length``,
+    ``contact_area`` and ``scratch_contact`` (as in 2D); ``tracked_status``, the snapshots, the
+    contact maps and the ParaView fields keep the raw status.
     """
 
     def __init__(self, setup):
@@ -61,6 +65,7 @@ class FrameSampler3D:
         self.contact = np.zeros(setup.grid.size)
         self.gap = np.zeros(setup.grid.size)
         self.min_dx, self.fold_at = np.inf, -1
+        self.tol = setup.config.output.contact_tolerance * setup.config.geometry.element_size_contact
 
     def centre_line_status(self) -> np.ndarray:
         return self.setup.integrator.status[self.line_k]
@@ -74,9 +79,9 @@ class FrameSampler3D:
         s, ig = self.setup, self.setup.integrator
         X = s.mesh.nodes
         length, self.min_dx, k_min = sample_line(X, ig.u, self.centre_line_status(), self.line, s.grid,
-                                                 self.contact, self.gap)
+                                                 self.tol, self.contact, self.gap)
         self.fold_at = int(self.line_k[k_min]) if k_min >= 0 else -1
-        area, scratch = surface_sums(X, ig.u, ig.status, s.bottom, self.faces, self.scratch_weights)
+        area, scratch = surface_sums(X, ig.u, ig.status, s.bottom, self.faces, self.scratch_weights, self.tol)
         scalars = ig.energies()
         scalars.update(
             contact_area=area,
