@@ -214,7 +214,37 @@ def test_booked_viscous_work_is_that_of_the_viscous_nodal_forces(model):
         assert np.all(power >= 0.0)
         np.testing.assert_allclose(work, power.sum(), rtol=1e-11)
         *_, work2, vis2 = compiled_with_viscous(model, u, v, parallel=parallel, vis=vis)
-        np.testing.assert_allclose(work2, 2.0 * power.sum(), rtol=1e-11)
+        # the kept stress is float32 (q4.VIS_DTYPE): its rounding, 6e-8 relative, bounds the error
+        np.testing.assert_allclose(work2, 2.0 * power.sum(), rtol=1e-7)
         np.testing.assert_array_equal(vis2, vis)
         f0, *_, work0, vis0 = compiled_with_viscous(model, u, v, b1=0.0, b2=0.0, beta=0.0, parallel=parallel)
         assert work0 == 0.0 and np.all(vis0 == 0.0)
+
+
+def test_branch_free_cube_root_is_exact_to_round_off_where_it_is_used():
+    """inv_cbrt_poly (the SIMD loop's J^(-1/3)) against the library cube root on |J - 1| < 0.25."""
+    J = 1.0 + np.linspace(-q4.CBRT_RANGE, q4.CBRT_RANGE, 100_001)[1:-1]
+    y = np.array([q4.inv_cbrt_poly.py_func(j) for j in J[::97]])
+    assert np.abs(y * np.cbrt(J[::97]) - 1.0).max() < 4e-16
+
+
+def test_elements_outside_the_cube_root_range_and_inverted_ones_follow_the_twin(model):
+    """One block holds ordinary elements, strongly compressed ones (|J - 1| >= 0.25: the exact
+    cube root path) and inverted ones (J <= 0: zero forces); all match the NumPy twin."""
+    u, v = random_state(model, seed=11, du=0.02)
+    X, conn = model.mesh.nodes, model.mesh.elements
+    squeeze, invert = conn[3], conn[17]
+    centre = X[squeeze].mean(axis=0)
+    u[squeeze] = (X[squeeze] - centre) * (0.75 - 1.0)          # J ~ 0.56 (and its neighbours stretched)
+    u[invert[0]] = 2.5 * (X[invert[2]] - X[invert[0]])         # node 0 pushed past node 2: J < 0
+    f, J, es, eh, pv, work, vis = compiled_with_viscous(model, u, v, parallel=False)
+    f_ref, J_ref, es_ref, eh_ref, pv_ref = ref.internal_forces(model, u, v, B1, B2, BETA)
+    assert np.any((J > 0) & (np.abs(J - 1) >= q4.CBRT_RANGE)) and np.any(J <= 0)
+    assert conn.shape[0] < q4.NB                                # all in one block
+    assert np.allclose(J, J_ref, rtol=1e-12, atol=1e-14)
+    assert np.abs(f - f_ref).max() <= 1e-12 * np.abs(f_ref).max()
+    assert np.allclose(es, es_ref, rtol=1e-11, atol=1e-12 * es_ref.max())
+    assert np.allclose(pv, pv_ref, rtol=1e-11, atol=1e-12 * np.abs(pv_ref).max())
+    assert np.all(vis[J <= 0] == 0.0) and np.all(es[J <= 0] == 0.0)
+    f2, *_ = compiled_with_viscous(model, u, v, parallel=True)
+    assert np.array_equal(f, f2)

@@ -159,7 +159,8 @@ class Explicit(ClockedState):
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
         inverted in step -(r + 1) of this call)."""
         m, mesh, p = self.model, self.model.mesh, self.prescribed
-        return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, self.f_ext,
+        f_ext = self.f_ext if self.f_ext.any() else self.f_ext[:0]       # all zero: not read
+        return K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, f_ext,
                          self.f_int, self.vis, self.e_work, m.mass, self.conn, self.geo, self.fe, self.J_el,
                          self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
                          p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,

@@ -28,8 +28,8 @@ NB = 128            # elements per block: the block's buffers stay in L1/L2 unti
 RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
 
 # rows of the packed element data (see :func:`pack`)
-G_BX, G_BY, G_GAMMA, G_A0, G_KHG, G_LE = 0, 4, 8, 12, 13, 14
-N_GEO = 15
+G_BX, G_BY, G_T, G_A0, G_KHG, G_LE = 0, 2, 4, 6, 7, 8
+N_GEO = 9
 N_VIS = 6           # the generalized viscous stress kept per element (V11, V12, V21, V22, d1, d2)
 CBRT_RANGE = 0.25   # |det F - 1| below which :func:`inv_cbrt_poly` is exact to round-off
 
@@ -42,32 +42,46 @@ def n_blocks(n_el):
 
 def pack(elements, B, gamma, area, k_hg, length):
     """The kernels' element layout: blocks of :data:`NB` elements, each block a structure of
-    arrays, flattened (``geo[(c N_GEO + row) NB + k]`` for element c NB + k). Flat 1D buffers with
+    arrays, flattened (``geo[(c N_GEO + row) RS + k]`` for element c NB + k). Flat 1D buffers with
     compile-time row offsets are what lets the compiler vectorize the element loop (with 2D
     arrays every row is a pointer of runtime stride and the alias checks give up).
 
-    Returns ``conn`` (4, n_el) int64 and ``geo`` (n_blocks N_GEO NB,) float64 with rows
-    ``G_BX + A`` = dN_A/dX (1/m), ``G_BY + A`` = dN_A/dY (1/m), ``G_GAMMA + A`` = gamma_A (1),
+    The centroid gradients of a bilinear quad satisfy B_2 = -B_0 and B_3 = -B_1 (exactly, also in
+    floating point for :func:`detachwave.model.q4_geometry`), and then gamma = (1 - t0, -1 - t1,
+    1 + t0, -1 + t1) with t_A = (h . X) . B_A: 9 numbers per element instead of 15.
+
+    Returns ``conn`` (4, n_el) uint32 and ``geo`` (n_blocks N_GEO RS,) float64 with rows
+    ``G_BX + A`` = dN_A/dX, ``G_BY + A`` = dN_A/dY for A = 0, 1 (1/m), ``G_T + A`` = t_A (1),
     ``G_A0`` area (m^2), ``G_KHG`` hourglass stiffness (N/m^2), ``G_LE`` characteristic length (m);
     the last block is padded with zeros.
     """
     ne = elements.shape[0]
+    scale = np.abs(B).max() if ne else 1.0
+    if ne and (np.abs(B[:, :, 2] + B[:, :, 0]).max() > 1e-12 * scale
+               or np.abs(B[:, :, 3] + B[:, :, 1]).max() > 1e-12 * scale):
+        raise ValueError("Q4 centroid gradients must satisfy B_2 = -B_0 and B_3 = -B_1 (bilinear quads)")
+    if elements.size and elements.max() >= 2 ** 32:
+        raise ValueError("more than 2^32 nodes")
     nb = n_blocks(ne)
     rows = np.zeros((N_GEO, nb * NB))
-    rows[G_BX:G_BX + 4, :ne] = B[:, 0, :].T
-    rows[G_BY:G_BY + 4, :ne] = B[:, 1, :].T
-    rows[G_GAMMA:G_GAMMA + 4, :ne] = gamma.T
+    rows[G_BX:G_BX + 2, :ne] = B[:, 0, :2].T
+    rows[G_BY:G_BY + 2, :ne] = B[:, 1, :2].T
+    rows[G_T, :ne] = 0.5 * (gamma[:, 2] - gamma[:, 0])
+    rows[G_T + 1, :ne] = 0.5 * (gamma[:, 3] - gamma[:, 1])
     rows[G_A0, :ne], rows[G_KHG, :ne], rows[G_LE, :ne] = area, k_hg, length
     geo = np.zeros((nb, N_GEO, RS))
     geo[:, :, :NB] = rows.reshape(N_GEO, nb, NB).transpose(1, 0, 2)
-    geo = geo.reshape(-1)
-    return np.ascontiguousarray(elements.T, dtype=np.int64), geo
+    return np.ascontiguousarray(elements.T, dtype=np.uint32), geo.reshape(-1)
+
+
+VIS_DTYPE = np.float32   # the kept viscous stress: half the memory traffic of float64; the booked
+                         # viscous work is then exact to ~6e-8 of itself (the stress's rounding)
 
 
 def vis_state(n_el: int) -> np.ndarray:
     """Zeroed per-element viscous state (V: N/m, d: N/m) in the kernels' block layout
-    ((n_blocks N_VIS NB,), like ``geo``)."""
-    return np.zeros(n_blocks(n_el) * N_VIS * RS)
+    ((n_blocks N_VIS RS,) of :data:`VIS_DTYPE`, like ``geo``)."""
+    return np.zeros(n_blocks(n_el) * N_VIS * RS, VIS_DTYPE)
 
 
 def vis_rows(vis: np.ndarray, n_el: int) -> np.ndarray:
@@ -78,7 +92,7 @@ def vis_rows(vis: np.ndarray, n_el: int) -> np.ndarray:
 def vis_from_rows(rows: np.ndarray) -> np.ndarray:
     """Inverse of :func:`vis_rows`."""
     ne = rows.shape[0]
-    full = np.zeros((n_blocks(ne), RS, N_VIS))
+    full = np.zeros((n_blocks(ne), RS, N_VIS), VIS_DTYPE)
     flat = np.zeros((n_blocks(ne) * NB, N_VIS))
     flat[:ne] = rows
     full[:, :NB] = flat.reshape(-1, NB, N_VIS)
@@ -122,11 +136,11 @@ def inv_cbrt_poly(J):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def q4_element(ue, ve, bx, by, g, A0, kh, Lc, mat, prev, exact):
+def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact):
     """Internal forces of one element from its nodal displacements ``ue`` = (u0x, u0y, ..., u3y)
-    u_n (m) and velocities ``ve`` v_{n-1/2} (m/s), its geometry (tuples ``bx``, ``by``, ``g`` of 4:
-    B and gamma; A0, k_hg, Le as in :func:`pack`), ``mat`` = (mu, K, rho, cd, b1, b2, beta) and the
-    previous step's viscous stress ``prev`` (6) (tuples and scalars in, scalars out, inlined).
+    u_n (m) and velocities ``ve`` v_{n-1/2} (m/s), its geometry (B_0, B_1, t and A0, k_hg, Le as
+    in :func:`pack`), ``mat`` = (mu, K, rho, cd, b1, b2, beta) and the previous step's viscous
+    stress ``prev`` (6) (tuples and scalars in, scalars out, inlined).
 
     ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
     returns zeros when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for SIMD loops).
@@ -152,23 +166,24 @@ def q4_element(ue, ve, bx, by, g, A0, kh, Lc, mat, prev, exact):
     """
     u0x, u0y, u1x, u1y, u2x, u2y, u3x, u3y = ue
     v0x, v0y, v1x, v1y, v2x, v2y, v3x, v3y = ve
-    bx0, bx1, bx2, bx3 = bx
-    by0, by1, by2, by3 = by
-    g0, g1, g2, g3 = g
     mu, K, rho, cd, b1, b2, beta = mat
     p0, p1, p2, p3, p4, p5 = prev
-    F11 = 1.0 + (u0x * bx0 + u1x * bx1 + u2x * bx2 + u3x * bx3)
-    F12 = u0x * by0 + u1x * by1 + u2x * by2 + u3x * by3
-    F21 = u0y * bx0 + u1y * bx1 + u2y * bx2 + u3y * bx3
-    F22 = 1.0 + (u0y * by0 + u1y * by1 + u2y * by2 + u3y * by3)
-    L11 = v0x * bx0 + v1x * bx1 + v2x * bx2 + v3x * bx3
-    L12 = v0x * by0 + v1x * by1 + v2x * by2 + v3x * by3
-    L21 = v0y * bx0 + v1y * bx1 + v2y * bx2 + v3y * bx3
-    L22 = v0y * by0 + v1y * by1 + v2y * by2 + v3y * by3
-    q1 = g0 * u0x + g1 * u1x + g2 * u2x + g3 * u3x
-    q2 = g0 * u0y + g1 * u1y + g2 * u2y + g3 * u3y
-    w1 = g0 * v0x + g1 * v1x + g2 * v2x + g3 * v3x
-    w2 = g0 * v0y + g1 * v1y + g2 * v2y + g3 * v3y
+    # with B_2 = -B_0, B_3 = -B_1 the gradients see the two diagonals only
+    ax, ay, cx, cy = u0x - u2x, u0y - u2y, u1x - u3x, u1y - u3y
+    avx, avy, cvx, cvy = v0x - v2x, v0y - v2y, v1x - v3x, v1y - v3y
+    F11 = 1.0 + (ax * bx0 + cx * bx1)
+    F12 = ax * by0 + cx * by1
+    F21 = ay * bx0 + cy * bx1
+    F22 = 1.0 + (ay * by0 + cy * by1)
+    L11 = avx * bx0 + cvx * bx1
+    L12 = avx * by0 + cvx * by1
+    L21 = avy * bx0 + cvy * bx1
+    L22 = avy * by0 + cvy * by1
+    # hourglass modes gamma . u with gamma = (1 - t0, -1 - t1, 1 + t0, -1 + t1)
+    q1 = (u0x - u1x + u2x - u3x) - (t0 * ax + t1 * cx)
+    q2 = (u0y - u1y + u2y - u3y) - (t0 * ay + t1 * cy)
+    w1 = (v0x - v1x + v2x - v3x) - (t0 * avx + t1 * cvx)
+    w2 = (v0y - v1y + v2y - v3y) - (t0 * avy + t1 * cvy)
     J = F11 * F22 - F12 * F21
     if exact:
         if not J > 0.0:
@@ -222,10 +237,11 @@ def q4_element(ue, ve, bx, by, g, A0, kh, Lc, mat, prev, exact):
     # f_v . v = A0 P_v : (v (x) B) + d . (gamma . v) = V : L + d . w
     work = ((V11 + p0) * L11 + (V12 + p1) * L12 + (V21 + p2) * L21 + (V22 + p3) * L22
             + (d1 + p4) * w1 + (d2 + p5) * w2)
-    return (P11 * bx0 + P12 * by0 + g0 * h1, P21 * bx0 + P22 * by0 + g0 * h2,
-            P11 * bx1 + P12 * by1 + g1 * h1, P21 * bx1 + P22 * by1 + g1 * h2,
-            P11 * bx2 + P12 * by2 + g2 * h1, P21 * bx2 + P22 * by2 + g2 * h2,
-            P11 * bx3 + P12 * by3 + g3 * h1, P21 * bx3 + P22 * by3 + g3 * h2,
+    f0x, f0y = P11 * bx0 + P12 * by0, P21 * bx0 + P22 * by0         # A0 P . B_0 (= -A0 P . B_2)
+    f1x, f1y = P11 * bx1 + P12 * by1, P21 * bx1 + P22 * by1
+    g0, g1, g2, g3 = 1.0 - t0, -1.0 - t1, 1.0 + t0, -1.0 + t1
+    return (f0x + g0 * h1, f0y + g0 * h2, f1x + g1 * h1, f1y + g1 * h2,
+            g2 * h1 - f0x, g2 * h2 - f0y, g3 * h1 - f1x, g3 * h2 - f1y,
             J, psi, psi_hg, power, work, V11, V12, V21, V22, d1, d2)
 
 
@@ -240,12 +256,11 @@ def _element(k, nod, geo, mat, vis, exact):
           nod[4 * RS + k], nod[5 * RS + k], nod[6 * RS + k], nod[7 * RS + k])
     ve = (nod[8 * RS + k], nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k],
           nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k], nod[15 * RS + k])
-    bx = (geo[g0], geo[g0 + RS], geo[g0 + 2 * RS], geo[g0 + 3 * RS])
-    by = (geo[g0 + 4 * RS], geo[g0 + 5 * RS], geo[g0 + 6 * RS], geo[g0 + 7 * RS])
-    g = (geo[g0 + 8 * RS], geo[g0 + 9 * RS], geo[g0 + 10 * RS], geo[g0 + 11 * RS])
-    prev = (vis[p0], vis[p0 + RS], vis[p0 + 2 * RS], vis[p0 + 3 * RS], vis[p0 + 4 * RS], vis[p0 + 5 * RS])
-    return q4_element(ue, ve, bx, by, g, geo[g0 + G_A0 * RS], geo[g0 + G_KHG * RS], geo[g0 + G_LE * RS],
-                      mat, prev, exact)
+    prev = (np.float64(vis[p0]), np.float64(vis[p0 + RS]), np.float64(vis[p0 + 2 * RS]),
+            np.float64(vis[p0 + 3 * RS]), np.float64(vis[p0 + 4 * RS]), np.float64(vis[p0 + 5 * RS]))
+    return q4_element(ue, ve, geo[g0 + G_BX * RS], geo[g0 + (G_BX + 1) * RS], geo[g0 + G_BY * RS],
+                      geo[g0 + (G_BY + 1) * RS], geo[g0 + G_T * RS], geo[g0 + (G_T + 1) * RS],
+                      geo[g0 + G_A0 * RS], geo[g0 + G_KHG * RS], geo[g0 + G_LE * RS], mat, prev, exact)
 
 
 N_OUT = 19          # rows of a block's result buffer ``out``: q4_element's 19 values
@@ -335,7 +350,7 @@ def element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_wor
         w_c[k] = out[12 * RS + k]
     for i in range(N_VIS):
         for k in range(n):
-            vis_c[i * RS + k] = out[(13 + i) * RS + k]
+            vis_c[i * RS + k] = np.float32(out[(13 + i) * RS + k])
     if with_energy:
         s_c, h_c, d_c = e_strain[e0:e0 + n], e_hg[e0:e0 + n], e_vd[e0:e0 + n]
         for k in range(n):
@@ -354,7 +369,7 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energ
     ----------
     u, v : (n_nodes, 2) float64
         Displacements u_n (m), velocities v_{n-1/2} (m/s).
-    conn : (4, n_el) int64; geo : flat float64
+    conn : (4, n_el) uint32; geo : flat float64
         Connectivity and element data in the layout of :func:`pack`.
     mu, K, rho, cd, b1, b2, beta, dt : float
         Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1), stiffness-

@@ -68,22 +68,27 @@ def substrate_velocity(par, t):
 @njit(cache=True, fastmath=_FM, error_model="numpy")
 def _predict(f_int, f_ext, mass, v, vn, dt_avg, alpha):
     """vn = ((1 - alpha dt/2) v + dt (f_ext - f_int)/m) / (1 + alpha dt/2); subnormals flushed
-    (|w| < 1e-200 -> 0; NaN stays NaN). Unrolled per dimension so that the node loop vectorizes."""
+    (|w| < 1e-200 -> 0; NaN stays NaN). Unrolled per dimension so that the node loop vectorizes;
+    an all-zero ``f_ext`` may be passed as an empty (0, dim) array, which skips reading it (the
+    same bits: dt/m (0 - f) = -dt/m f)."""
     c0 = 1.0 - 0.5 * alpha * dt_avg
     c1 = 1.0 / (1.0 + 0.5 * alpha * dt_avg)
+    ext = f_ext.shape[0] > 0
     if v.shape[1] == 2:
         for i in range(v.shape[0]):
             s = dt_avg / mass[i]
-            w0 = (c0 * v[i, 0] + s * (f_ext[i, 0] - f_int[i, 0])) * c1
-            w1 = (c0 * v[i, 1] + s * (f_ext[i, 1] - f_int[i, 1])) * c1
+            a0, a1 = (f_ext[i, 0], f_ext[i, 1]) if ext else (0.0, 0.0)
+            w0 = (c0 * v[i, 0] + s * (a0 - f_int[i, 0])) * c1
+            w1 = (c0 * v[i, 1] + s * (a1 - f_int[i, 1])) * c1
             vn[i, 0] = 0.0 if abs(w0) < 1e-200 else w0
             vn[i, 1] = 0.0 if abs(w1) < 1e-200 else w1
     else:
         for i in range(v.shape[0]):
             s = dt_avg / mass[i]
-            w0 = (c0 * v[i, 0] + s * (f_ext[i, 0] - f_int[i, 0])) * c1
-            w1 = (c0 * v[i, 1] + s * (f_ext[i, 1] - f_int[i, 1])) * c1
-            w2 = (c0 * v[i, 2] + s * (f_ext[i, 2] - f_int[i, 2])) * c1
+            a0, a1, a2 = (f_ext[i, 0], f_ext[i, 1], f_ext[i, 2]) if ext else (0.0, 0.0, 0.0)
+            w0 = (c0 * v[i, 0] + s * (a0 - f_int[i, 0])) * c1
+            w1 = (c0 * v[i, 1] + s * (a1 - f_int[i, 1])) * c1
+            w2 = (c0 * v[i, 2] + s * (a2 - f_int[i, 2])) * c1
             vn[i, 0] = 0.0 if abs(w0) < 1e-200 else w0
             vn[i, 1] = 0.0 if abs(w1) < 1e-200 else w1
             vn[i, 2] = 0.0 if abs(w2) < 1e-200 else w2
