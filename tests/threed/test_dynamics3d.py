@@ -10,7 +10,7 @@ from detachwave.mesh.generate import block
 from detachwave.mesh.generate3d import block3d
 from detachwave.model import build_model
 
-from conftest import model_of
+from conftest import distorted_block, model_of
 
 
 def _arrival(ig, station_nodes, dof, t_end):
@@ -79,6 +79,55 @@ def test_energy_drift_free_block(material):
     scale = e0["ALLKE"] + e0["ALLIE"]
     assert e1["ALLIE"] > 0.05 * scale                                  # energy really exchanged
     assert abs(e1["ETOTAL"] - e0["ETOTAL"]) < 1e-3 * scale
+
+
+def _viscous_free_block(material, serial=True, safety=0.9):
+    """A free distorted block with a large smooth initial velocity field, bulk viscosity and the
+    default mesh damping (stiffness-proportional, ratio 0.2 at the smallest element)."""
+    mesh = distorted_block(4, 3, 3, amount=0.2)
+    model = model_of(mesh, material)
+    beta = 0.2 * model.length.min() / model.dilatational_speed
+    ig = Explicit3D(model, safety * model.stable_time_step(0.06, beta), bulk_viscosity=(0.06, 1.2),
+                    stiffness_damping=beta, serial=serial)
+    X = mesh.nodes - mesh.nodes.mean(axis=0)
+    rng = np.random.default_rng(3)
+    ig.v[:] = 0.5 * np.sin(X @ rng.normal(size=(3, 3)) * 600.0)
+    ig.v -= np.average(ig.v, axis=0, weights=model.mass)
+    ig.vn[:] = ig.v
+    return ig
+
+
+def test_energy_balance_closes_with_viscosity_and_damping(material):
+    """The viscous work is booked exactly (the work of the viscous nodal forces over the
+    central-difference increments, as in 2D): with bulk viscosity and stiffness damping on, ETOTAL
+    stays flat to 1e-4 of the dissipated energy over 3000 steps while 85 % of the energy is
+    dissipated (measured 1.1e-5; 4.5e-3 when ALLVD was the element power at v_{n-1/2} x dt; the
+    rest is the O(dt^2) error of the elastic part: 1.4e-6 at a third of the step)."""
+    ig = _viscous_free_block(material)
+    ig.advance_to(np.inf, max_steps=1)
+    e0 = ig.energies()
+    assert e0["ALLVD"] == 0.0                                          # nothing booked before t_0
+    worst = 0.0
+    for _ in range(30):
+        ig.advance_to(np.inf, max_steps=100)
+        e = ig.energies()
+        worst = max(worst, abs(e["ETOTAL"] - e0["ETOTAL"]))
+    assert e["ALLVD"] > 0.5 * (e0["ALLKE"] + e0["ALLIE"])               # the viscous terms are busy
+    assert worst < 1e-4 * e["ALLVD"]
+
+
+def test_serial_and_parallel_runs_are_bit_identical(material):
+    """The one-thread scatter and the parallel element pass + gather give the same trajectory and
+    the same booked work, bit for bit."""
+    runs = []
+    for serial in (True, False):
+        ig = _viscous_free_block(material, serial=serial)
+        ig.advance_to(np.inf, max_steps=50)
+        runs.append(ig)
+    a, b = runs
+    for name in ("u", "v", "vn", "acc", "vis", "e_strain", "e_hg", "J_el"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.energies() == b.energies()
 
 
 def _slab_pair(material, nx=8, ny=5, h=1e-3):

@@ -19,229 +19,652 @@ The FB hourglass vectors gamma_cA = HG_cA - hX_cJ B_JA are never stored: the hou
 the stress needs anyway, and the hourglass force ``k q_ci gamma_cA`` folds into the stress term:
 ``f_Ai = (V0 P_iJ - k q_ci hX_cJ) B_JA + k HG_cA q_ci``. Energy ``0.5 k sum_c |q_c|^2``.
 
-Two assemblies give bit-identical nodal forces (N): a serial scatter and a parallel element pass
-+ race-free node gather (:func:`detachwave.kernels.q4.gather`); both add a node's element
+The kernels take the element data as a structure of arrays in blocks of :data:`NB` elements
+(:func:`pack`) and run the element arithmetic branch-free, so that the compiler puts it in SIMD
+lanes across elements (the layout and the rules that make this work are those of
+:mod:`detachwave.kernels.q4`). Two assemblies give bit-identical nodal forces (N): a serial scatter
+and a parallel element pass + race-free node gather (:func:`gather_h8`); both add a node's element
 contributions in ascending element order. The NumPy twin is :func:`internal_forces_reference`.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-from detachwave.kernels.q4 import inv_cbrt
+from detachwave.kernels.q4 import inv_cbrt, inv_cbrt_poly
 
 XI = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 ETA = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
 ZETA = np.array([-1.0, -1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
 HG = np.stack([ETA * ZETA, ZETA * XI, XI * ETA, XI * ETA * ZETA])      # (4, 8)
-# fused multiply-add contraction only (no reassociation): ~1.5x faster, and the serial and the
-# parallel variants still run the same inlined arithmetic (a test checks they stay bit-identical)
+# FMA contraction only (no reassociation), and no Python division-by-zero checks (error_model
+# "numpy"): the element loop vectorizes (SIMD across elements), and the serial and the parallel
+# assembly call the same compiled block, so their element forces are the same bits
 _FM = {"contract"}
+NB = 128            # elements per block: the block's buffers stay in L2 until scattered
+RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
+CBRT_RANGE = 0.25   # |det F - 1| below which :func:`inv_cbrt_poly` is exact to round-off
+RUNS = 64           # the parallel pass's runs of consecutive blocks (one scratch allocation each)
+
+# rows of the packed element data (see :func:`pack`)
+G_B, G_HX, G_V0, G_KHG, G_LE = 0, 24, 36, 37, 38
+N_GEO = 39
+N_NOD = 48          # rows of the gathered nodal values: u_Ai at 3 A + i, v_Ai at 24 + 3 A + i
+N_VIS = 21          # the generalized viscous stress kept per element: V_iJ (3 i + J), d_ci (9 + 3 c + i)
+# rows of a block's result buffer ``out``: :func:`h8_element`'s first 29 values (its last 21, this
+# step's viscous state, go straight to ``vis``)
+O_J, O_PSI, O_HG, O_POW, O_WORK = 24, 25, 26, 27, 28
+N_OUT = 29
+# Software prefetch of the block data (the element loop reads 60 rows at once, more streams than
+# the hardware prefetcher follows): per element of the current block, PF_GEO cache lines of the
+# next block's geo (in the gather) and PF_VIS lines of the vis of the block after it (in the
+# scatter or copy loop), which spreads the memory traffic over the block's passes.
+PF_GEO = (N_GEO * RS + 8 * NB - 1) // (8 * NB)
+PF_VIS = (N_VIS * RS + 8 * NB - 1) // (8 * NB)
 
 
-@njit(cache=True, inline="always", fastmath=_FM)
-def _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33):
-    """F = I + H (9), its cofactor C = J F^-T (9, row-major) and J = det F."""
-    F11, F12, F13 = 1.0 + H11, H12, H13
-    F21, F22, F23 = H21, 1.0 + H22, H23
-    F31, F32, F33 = H31, H32, 1.0 + H33
-    C11, C12, C13 = F22 * F33 - F23 * F32, F23 * F31 - F21 * F33, F21 * F32 - F22 * F31
-    C21, C22, C23 = F13 * F32 - F12 * F33, F11 * F33 - F13 * F31, F12 * F31 - F11 * F32
-    C31, C32, C33 = F12 * F23 - F13 * F22, F13 * F21 - F11 * F23, F11 * F22 - F12 * F21
-    J = F11 * C11 + F12 * C12 + F13 * C13
-    return F11, F12, F13, F21, F22, F23, F31, F32, F33, C11, C12, C13, C21, C22, C23, C31, C32, C33, J
+@intrinsic
+def prefetch(typingctx, arr, idx):
+    """Prefetch hint (read, into L2) for the cache line of element ``idx`` of the 1D array ``arr``:
+    no bounds check, a prefetch never faults. ``llvm.prefetch.p0i8`` is the typed-pointer name
+    (LLVM <= 14); newer LLVM remangles it to ``.p0``."""
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            "llvm.prefetch.p0i8")
+        builder.call(fn, [builder.bitcast(builder.gep(ary.data, [args[1]]), i8p), i32(0), i32(2), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
-@njit(cache=True, inline="always", fastmath=_FM)
-def _accumulate(s, u, v, n, bx, by, bz, s0, s1, s2, s3):
-    """s + node n's contributions to H = du/dX, L = dv/dX (row-major), HG_c . u and HG_c . v
-    (c-major): 42 sums."""
-    ux, uy, uz = u[n, 0], u[n, 1], u[n, 2]
-    vx, vy, vz = v[n, 0], v[n, 1], v[n, 2]
-    return (s[0] + ux * bx, s[1] + ux * by, s[2] + ux * bz, s[3] + uy * bx, s[4] + uy * by, s[5] + uy * bz,
-            s[6] + uz * bx, s[7] + uz * by, s[8] + uz * bz, s[9] + vx * bx, s[10] + vx * by, s[11] + vx * bz,
-            s[12] + vy * bx, s[13] + vy * by, s[14] + vy * bz, s[15] + vz * bx, s[16] + vz * by, s[17] + vz * bz,
-            s[18] + s0 * ux, s[19] + s0 * uy, s[20] + s0 * uz, s[21] + s1 * ux, s[22] + s1 * uy, s[23] + s1 * uz,
-            s[24] + s2 * ux, s[25] + s2 * uy, s[26] + s2 * uz, s[27] + s3 * ux, s[28] + s3 * uy, s[29] + s3 * uz,
-            s[30] + s0 * vx, s[31] + s0 * vy, s[32] + s0 * vz, s[33] + s1 * vx, s[34] + s1 * vy, s[35] + s1 * vz,
-            s[36] + s2 * vx, s[37] + s2 * vy, s[38] + s2 * vz, s[39] + s3 * vx, s[40] + s3 * vy, s[41] + s3 * vz)
+@njit(cache=True)
+def n_blocks(n_el):
+    """Blocks of :data:`NB` elements that hold ``n_el`` elements."""
+    return (n_el + NB - 1) // NB
 
 
-@njit(cache=True, inline="always", fastmath=_FM)
-def h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta):
-    """Stress and hourglass resultants of element e (scalar-in, scalar-out, inlined).
+def pack(elements, B, hX, volume, k_hg, length):
+    """The kernels' element layout: blocks of :data:`NB` elements, each block a structure of
+    arrays, flattened (``geo[(c N_GEO + row) RS + k]`` for element c NB + k; flat 1D buffers with
+    compile-time row offsets are what lets the compiler vectorize the element loop).
 
-    Returns
-    -------
-    tuple of 25 floats: M_iJ (9, row-major, N/m: V0 P - k q hX), k q_ci (12, c-major, N),
-    det F, strain energy (J), hourglass energy (J), viscous power (W) of the bulk viscosity and the
-    stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I) (and beta k dq/dt on the
-    hourglass modes, as in 2D). All zero but det F when
-    det F <= 0 (or NaN). Nodal forces follow from :func:`node_force`.
+    Returns ``conn`` (n_el, 8) uint32 and ``geo`` (n_blocks N_GEO RS,) float64 with rows
+    ``G_B + 8 J + A`` = B[e, J, A] (1/m), ``G_HX + 3 c + J`` = hX[e, c, J] (m), ``G_V0`` volume
+    (m^3), ``G_KHG`` hourglass stiffness (N/m), ``G_LE`` characteristic length (m); the padding is
+    zeros.
     """
-    s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    s = _accumulate(s, u, v, conn[e, 0], B[e, 0, 0], B[e, 1, 0], B[e, 2, 0], 1.0, 1.0, 1.0, -1.0)
-    s = _accumulate(s, u, v, conn[e, 1], B[e, 0, 1], B[e, 1, 1], B[e, 2, 1], 1.0, -1.0, -1.0, 1.0)
-    s = _accumulate(s, u, v, conn[e, 2], B[e, 0, 2], B[e, 1, 2], B[e, 2, 2], -1.0, -1.0, 1.0, -1.0)
-    s = _accumulate(s, u, v, conn[e, 3], B[e, 0, 3], B[e, 1, 3], B[e, 2, 3], -1.0, 1.0, -1.0, 1.0)
-    s = _accumulate(s, u, v, conn[e, 4], B[e, 0, 4], B[e, 1, 4], B[e, 2, 4], -1.0, -1.0, 1.0, 1.0)
-    s = _accumulate(s, u, v, conn[e, 5], B[e, 0, 5], B[e, 1, 5], B[e, 2, 5], -1.0, 1.0, -1.0, -1.0)
-    s = _accumulate(s, u, v, conn[e, 6], B[e, 0, 6], B[e, 1, 6], B[e, 2, 6], 1.0, 1.0, 1.0, 1.0)
-    s = _accumulate(s, u, v, conn[e, 7], B[e, 0, 7], B[e, 1, 7], B[e, 2, 7], 1.0, -1.0, -1.0, -1.0)
-    (H11, H12, H13, H21, H22, H23, H31, H32, H33, L11, L12, L13, L21, L22, L23, L31, L32, L33,
-     a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z,
-     w0x, w0y, w0z, w1x, w1y, w1z, w2x, w2y, w2z, w3x, w3y, w3z) = s
-    (F11, F12, F13, F21, F22, F23, F31, F32, F33,
-     C11, C12, C13, C21, C22, C23, C31, C32, C33, J) = _cofactor(H11, H12, H13, H21, H22, H23, H31, H32, H33)
-    if not J > 0.0:
-        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                0.0, 0.0, 0.0, J, 0.0, 0.0, 0.0)
-    c = inv_cbrt(J)
+    ne = elements.shape[0]
+    if elements.size and elements.max() >= 2 ** 32:
+        raise ValueError("more than 2^32 nodes")
+    nb = n_blocks(ne)
+    rows = np.zeros((N_GEO, nb * NB))
+    rows[G_B:G_B + 24, :ne] = B.reshape(ne, 24).T
+    rows[G_HX:G_HX + 12, :ne] = hX.reshape(ne, 12).T
+    rows[G_V0, :ne], rows[G_KHG, :ne], rows[G_LE, :ne] = volume, k_hg, length
+    geo = np.zeros((nb, N_GEO, RS))
+    geo[:, :, :NB] = rows.reshape(N_GEO, nb, NB).transpose(1, 0, 2)
+    return np.ascontiguousarray(elements, dtype=np.uint32), geo.reshape(-1)
+
+
+def vis_state(n_el: int) -> np.ndarray:
+    """Zeroed per-element viscous state (V: N m, d: N) in the kernels' block layout
+    ((n_blocks N_VIS RS,), like ``geo``)."""
+    return np.zeros(n_blocks(n_el) * N_VIS * RS)
+
+
+def vis_rows(vis: np.ndarray, n_el: int) -> np.ndarray:
+    """The viscous state as (n_el, N_VIS) (a copy), for tests and diagnostics."""
+    return vis.reshape(-1, N_VIS, RS)[:, :, :NB].transpose(0, 2, 1).reshape(-1, N_VIS)[:n_el].copy()
+
+
+def vis_from_rows(rows: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`vis_rows`."""
+    ne = rows.shape[0]
+    full = np.zeros((n_blocks(ne), RS, N_VIS))
+    flat = np.zeros((n_blocks(ne) * NB, N_VIS))
+    flat[:ne] = rows
+    full[:, :NB] = flat.reshape(-1, NB, N_VIS)
+    return full.transpose(0, 2, 1).reshape(-1).copy()
+
+
+@njit(cache=True, inline="always", fastmath=_FM)
+def _hg_modes(x0, x1, x2, x3, x4, x5, x6, x7):
+    """sum_A HG[c, A] x_A for c = 0..3: opposite corners (0, 6), (1, 7), (2, 4), (3, 5) carry the
+    same sign in the three even modes and opposite signs in the odd one (18 additions)."""
+    s06, s17, s24, s35 = x0 + x6, x1 + x7, x2 + x4, x3 + x5
+    p, m = s06 + s17, s06 - s17
+    r, t = s24 + s35, s24 - s35
+    return p - r, m - t, m + t, ((x1 - x7) - (x0 - x6)) + ((x3 - x5) - (x2 - x4))
+
+
+@njit(cache=True, inline="always", fastmath=_FM)
+def _hg_nodes(Q0, Q1, Q2, Q3):
+    """sum_c HG[c, A] Q_c for the 8 nodes A (the transpose of :func:`_hg_modes`)."""
+    s, t = Q0 + Q1, Q0 - Q1
+    E0, E1, E2, E3 = s + Q2, t - Q2, Q2 - s, -(t + Q2)
+    return E0 - Q3, E1 + Q3, E2 - Q3, E3 + Q3, E2 + Q3, E3 - Q3, E0 + Q3, E1 - Q3
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _gradients(x, b):
+    """The gradient G_iJ = x_Ai B_JA (9, row-major) and the hourglass sums a_ci = HG_cA x_Ai (12,
+    c-major) of the nodal values ``x`` = (x0x, x0y, x0z, ..., x7z): 21 values."""
+    (x0x, x0y, x0z, x1x, x1y, x1z, x2x, x2y, x2z, x3x, x3y, x3z,
+     x4x, x4y, x4z, x5x, x5y, x5z, x6x, x6y, x6z, x7x, x7y, x7z) = x
+    (bx0, bx1, bx2, bx3, bx4, bx5, bx6, bx7, by0, by1, by2, by3, by4, by5, by6, by7,
+     bz0, bz1, bz2, bz3, bz4, bz5, bz6, bz7) = b
+    G11 = x0x * bx0 + x1x * bx1 + x2x * bx2 + x3x * bx3 + x4x * bx4 + x5x * bx5 + x6x * bx6 + x7x * bx7
+    G12 = x0x * by0 + x1x * by1 + x2x * by2 + x3x * by3 + x4x * by4 + x5x * by5 + x6x * by6 + x7x * by7
+    G13 = x0x * bz0 + x1x * bz1 + x2x * bz2 + x3x * bz3 + x4x * bz4 + x5x * bz5 + x6x * bz6 + x7x * bz7
+    G21 = x0y * bx0 + x1y * bx1 + x2y * bx2 + x3y * bx3 + x4y * bx4 + x5y * bx5 + x6y * bx6 + x7y * bx7
+    G22 = x0y * by0 + x1y * by1 + x2y * by2 + x3y * by3 + x4y * by4 + x5y * by5 + x6y * by6 + x7y * by7
+    G23 = x0y * bz0 + x1y * bz1 + x2y * bz2 + x3y * bz3 + x4y * bz4 + x5y * bz5 + x6y * bz6 + x7y * bz7
+    G31 = x0z * bx0 + x1z * bx1 + x2z * bx2 + x3z * bx3 + x4z * bx4 + x5z * bx5 + x6z * bx6 + x7z * bx7
+    G32 = x0z * by0 + x1z * by1 + x2z * by2 + x3z * by3 + x4z * by4 + x5z * by5 + x6z * by6 + x7z * by7
+    G33 = x0z * bz0 + x1z * bz1 + x2z * bz2 + x3z * bz3 + x4z * bz4 + x5z * bz5 + x6z * bz6 + x7z * bz7
+    a0x, a1x, a2x, a3x = _hg_modes(x0x, x1x, x2x, x3x, x4x, x5x, x6x, x7x)
+    a0y, a1y, a2y, a3y = _hg_modes(x0y, x1y, x2y, x3y, x4y, x5y, x6y, x7y)
+    a0z, a1z, a2z, a3z = _hg_modes(x0z, x1z, x2z, x3z, x4z, x5z, x6z, x7z)
+    return (G11, G12, G13, G21, G22, G23, G31, G32, G33,
+            a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z)
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
+    """Stress and hourglass resultants of one element from :func:`_gradients` of u (``gu``: H and
+    the sums HG u) and of v (``gv``: L and HG v); arguments as in :func:`h8_element`.
+
+    Returns 47 floats: M = V0 P - Q hX (9, row-major, N m), Q = k (q + beta dq/dt) (12, c-major, N)
+    (the nodal forces are f_Ai = M_iJ B_JA + HG_cA Q_ci, :func:`_node_forces`) and the values 25..50
+    of :func:`h8_element`.
+    """
+    H11, H12, H13, H21, H22, H23, H31, H32, H33, a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z = gu
+    L11, L12, L13, L21, L22, L23, L31, L32, L33, g0x, g0y, g0z, g1x, g1y, g1z, g2x, g2y, g2z, g3x, g3y, g3z = gv
+    h0x, h0y, h0z, h1x, h1y, h1z, h2x, h2y, h2z, h3x, h3y, h3z = hx
+    mu, K, rho, cd, b1, b2, beta = mat
+    (p11, p12, p13, p21, p22, p23, p31, p32, p33,
+     r0x, r0y, r0z, r1x, r1y, r1z, r2x, r2y, r2z, r3x, r3y, r3z) = prev
+    # F = I + H, its cofactor C = J F^-T (row-major), J = det F
+    F11, F22, F33 = 1.0 + H11, 1.0 + H22, 1.0 + H33
+    C11, C12, C13 = F22 * F33 - H23 * H32, H23 * H31 - H21 * F33, H21 * H32 - F22 * H31
+    C21, C22, C23 = H13 * H32 - H12 * F33, F11 * F33 - H13 * H31, H12 * H31 - F11 * H32
+    C31, C32, C33 = H12 * H23 - H13 * F22, H13 * H21 - F11 * H23, F11 * F22 - H12 * H21
+    J = F11 * C11 + H12 * C12 + H13 * C13
+    if exact:
+        if not J > 0.0:
+            z = 0.0
+            return (z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, J,
+                    z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z)
+        c = inv_cbrt(J)
+    else:
+        c = inv_cbrt_poly(J)
+    # hourglass modes q_ci = HG_cA u_Ai - hX_cJ H_iJ and their rates w_ci (the same with v, L)
+    q0x = a0x - (h0x * H11 + h0y * H12 + h0z * H13)
+    q0y = a0y - (h0x * H21 + h0y * H22 + h0z * H23)
+    q0z = a0z - (h0x * H31 + h0y * H32 + h0z * H33)
+    q1x = a1x - (h1x * H11 + h1y * H12 + h1z * H13)
+    q1y = a1y - (h1x * H21 + h1y * H22 + h1z * H23)
+    q1z = a1z - (h1x * H31 + h1y * H32 + h1z * H33)
+    q2x = a2x - (h2x * H11 + h2y * H12 + h2z * H13)
+    q2y = a2y - (h2x * H21 + h2y * H22 + h2z * H23)
+    q2z = a2z - (h2x * H31 + h2y * H32 + h2z * H33)
+    q3x = a3x - (h3x * H11 + h3y * H12 + h3z * H13)
+    q3y = a3y - (h3x * H21 + h3y * H22 + h3z * H23)
+    q3z = a3z - (h3x * H31 + h3y * H32 + h3z * H33)
+    w0x = g0x - (h0x * L11 + h0y * L12 + h0z * L13)
+    w0y = g0y - (h0x * L21 + h0y * L22 + h0z * L23)
+    w0z = g0z - (h0x * L31 + h0y * L32 + h0z * L33)
+    w1x = g1x - (h1x * L11 + h1y * L12 + h1z * L13)
+    w1y = g1y - (h1x * L21 + h1y * L22 + h1z * L23)
+    w1z = g1z - (h1x * L31 + h1y * L32 + h1z * L33)
+    w2x = g2x - (h2x * L11 + h2y * L12 + h2z * L13)
+    w2y = g2y - (h2x * L21 + h2y * L22 + h2z * L23)
+    w2z = g2z - (h2x * L31 + h2y * L32 + h2z * L33)
+    w3x = g3x - (h3x * L11 + h3y * L12 + h3z * L13)
+    w3y = g3y - (h3x * L21 + h3y * L22 + h3z * L23)
+    w3z = g3z - (h3x * L31 + h3y * L32 + h3z * L33)
+    e_hg = 0.5 * kh * (q0x * q0x + q0y * q0y + q0z * q0z + q1x * q1x + q1y * q1y + q1z * q1z
+                       + q2x * q2x + q2y * q2y + q2z * q2z + q3x * q3x + q3y * q3y + q3z * q3z)
+    kb = kh * beta          # Kelvin-Voigt damping on the hourglass modes: k (q + beta dq/dt)
+    d0x, d0y, d0z, d1x, d1y, d1z = kb * w0x, kb * w0y, kb * w0z, kb * w1x, kb * w1y, kb * w1z
+    d2x, d2y, d2z, d3x, d3y, d3z = kb * w2x, kb * w2y, kb * w2z, kb * w3x, kb * w3y, kb * w3z
+    # power and booked work of the hourglass damping: d . w, (d + d_prev) . w
+    power = (d0x * w0x + d0y * w0y + d0z * w0z + d1x * w1x + d1y * w1y + d1z * w1z
+             + d2x * w2x + d2y * w2y + d2z * w2z + d3x * w3x + d3y * w3y + d3z * w3z)
+    work = ((d0x + r0x) * w0x + (d0y + r0y) * w0y + (d0z + r0z) * w0z
+            + (d1x + r1x) * w1x + (d1y + r1y) * w1y + (d1z + r1z) * w1z
+            + (d2x + r2x) * w2x + (d2y + r2y) * w2y + (d2z + r2z) * w2z
+            + (d3x + r3x) * w3x + (d3y + r3y) * w3y + (d3z + r3z) * w3z)
+    Q0x, Q0y, Q0z = kh * q0x + d0x, kh * q0y + d0y, kh * q0z + d0z
+    Q1x, Q1y, Q1z = kh * q1x + d1x, kh * q1y + d1y, kh * q1z + d1z
+    Q2x, Q2y, Q2z = kh * q2x + d2x, kh * q2y + d2y, kh * q2z + d2z
+    Q3x, Q3y, Q3z = kh * q3x + d3x, kh * q3y + d3y, kh * q3z + d3z
     jm23 = c * c
     iJ = 1.0 / J
-    b11, b22, b33 = F11 * F11 + F12 * F12 + F13 * F13, F21 * F21 + F22 * F22 + F23 * F23, F31 * F31 + F32 * F32 + F33 * F33
-    b12, b13, b23 = F11 * F21 + F12 * F22 + F13 * F23, F11 * F31 + F12 * F32 + F13 * F33, F21 * F31 + F22 * F32 + F23 * F33
+    b11 = F11 * F11 + H12 * H12 + H13 * H13
+    b22 = H21 * H21 + F22 * F22 + H23 * H23
+    b33 = H31 * H31 + H32 * H32 + F33 * F33
+    b12 = F11 * H21 + H12 * F22 + H13 * H23
+    b13 = F11 * H31 + H12 * H32 + H13 * F33
+    b23 = H21 * H31 + F22 * H32 + H23 * F33
     trb3 = (b11 + b22 + b33) * (1.0 / 3.0)
     # rate of deformation D = sym(Fdot F^-1), F^-1_kj = C_jk / J
     D11 = (L11 * C11 + L12 * C12 + L13 * C13) * iJ
     D22 = (L21 * C21 + L22 * C22 + L23 * C23) * iJ
     D33 = (L31 * C31 + L32 * C32 + L33 * C33) * iJ
+    D12 = 0.5 * ((L11 * C21 + L12 * C22 + L13 * C23) + (L21 * C11 + L22 * C12 + L23 * C13)) * iJ
+    D13 = 0.5 * ((L11 * C31 + L12 * C32 + L13 * C33) + (L31 * C11 + L32 * C12 + L33 * C13)) * iJ
+    D23 = 0.5 * ((L21 * C31 + L22 * C32 + L23 * C33) + (L31 * C21 + L32 * C22 + L33 * C23)) * iJ
     trD = D11 + D22 + D33
-    Lc = Le[e]
+    # bulk viscosity (Cauchy): sigma_v = rho L (b1 cd - b2^2 L min(0, tr D)) tr D, and the
+    # Kelvin-Voigt damping sigma_d = beta (2 mu dev D + K tr D I)
     sig_v = rho * Lc * (b1 * cd - b2 * b2 * Lc * min(0.0, trD)) * trD
-    p = K * J * (J - 1.0) + J * sig_v
+    bm = beta * 2.0 * mu
+    sv = sig_v + beta * (K - 2.0 * mu / 3.0) * trD
+    s11, s22, s33 = bm * D11 + sv, bm * D22 + sv, bm * D33 + sv
+    s12, s13, s23 = bm * D12, bm * D13, bm * D23
+    power += (s11 * D11 + s22 * D22 + s33 * D33 + 2.0 * (s12 * D12 + s13 * D13 + s23 * D23)) * J * V0
+    # V = V0 P_v = V0 tau_v F^-T = V0 sigma_visc C (tau_v = J sigma_visc): kept apart to book its work
+    V11 = (s11 * C11 + s12 * C21 + s13 * C31) * V0
+    V12 = (s11 * C12 + s12 * C22 + s13 * C32) * V0
+    V13 = (s11 * C13 + s12 * C23 + s13 * C33) * V0
+    V21 = (s12 * C11 + s22 * C21 + s23 * C31) * V0
+    V22 = (s12 * C12 + s22 * C22 + s23 * C32) * V0
+    V23 = (s12 * C13 + s22 * C23 + s23 * C33) * V0
+    V31 = (s13 * C11 + s23 * C21 + s33 * C31) * V0
+    V32 = (s13 * C12 + s23 * C22 + s33 * C32) * V0
+    V33 = (s13 * C13 + s23 * C23 + s33 * C33) * V0
+    # work of this step's and the previous step's viscous nodal forces on v_{n-1/2}:
+    # f_v . v = V : L + d . w
+    work += ((V11 + p11) * L11 + (V12 + p12) * L12 + (V13 + p13) * L13
+             + (V21 + p21) * L21 + (V22 + p22) * L22 + (V23 + p23) * L23
+             + (V31 + p31) * L31 + (V32 + p32) * L32 + (V33 + p33) * L33)
+    # elastic Kirchhoff stress tau = mu dev(J^-2/3 b) + K J (J - 1) I, V0 P_e = V0 tau C / J
+    w = V0 * iJ
     mj = mu * jm23
-    t11, t22, t33 = mj * (b11 - trb3) + p, mj * (b22 - trb3) + p, mj * (b33 - trb3) + p
+    pe = K * J * (J - 1.0)
+    t11, t22, t33 = mj * (b11 - trb3) + pe, mj * (b22 - trb3) + pe, mj * (b33 - trb3) + pe
     t12, t13, t23 = mj * b12, mj * b13, mj * b23
-    power = sig_v * trD * J * V0[e]
-    if beta != 0.0:         # Kelvin-Voigt damping, Cauchy sigma_d = beta (2 mu dev D + K tr D I)
-        D12 = 0.5 * ((L11 * C21 + L12 * C22 + L13 * C23) + (L21 * C11 + L22 * C12 + L23 * C13)) * iJ
-        D13 = 0.5 * ((L11 * C31 + L12 * C32 + L13 * C33) + (L31 * C11 + L32 * C12 + L33 * C13)) * iJ
-        D23 = 0.5 * ((L21 * C31 + L22 * C32 + L23 * C33) + (L31 * C21 + L32 * C22 + L33 * C23)) * iJ
-        sv = beta * (K - 2.0 * mu / 3.0) * trD
-        s11, s22, s33 = beta * 2.0 * mu * D11 + sv, beta * 2.0 * mu * D22 + sv, beta * 2.0 * mu * D33 + sv
-        s12, s13, s23 = beta * 2.0 * mu * D12, beta * 2.0 * mu * D13, beta * 2.0 * mu * D23
-        t11 += J * s11; t22 += J * s22; t33 += J * s33                     # noqa: E702
-        t12 += J * s12; t13 += J * s13; t23 += J * s23                     # noqa: E702
-        power += (s11 * D11 + s22 * D22 + s33 * D33 + 2.0 * (s12 * D12 + s13 * D13 + s23 * D23)) * J * V0[e]
-    w = V0[e] * iJ                                     # V0 P = V0 tau C / J
-    P11, P12, P13 = (t11 * C11 + t12 * C21 + t13 * C31) * w, (t11 * C12 + t12 * C22 + t13 * C32) * w, (t11 * C13 + t12 * C23 + t13 * C33) * w
-    P21, P22, P23 = (t12 * C11 + t22 * C21 + t23 * C31) * w, (t12 * C12 + t22 * C22 + t23 * C32) * w, (t12 * C13 + t22 * C23 + t23 * C33) * w
-    P31, P32, P33 = (t13 * C11 + t23 * C21 + t33 * C31) * w, (t13 * C12 + t23 * C22 + t33 * C32) * w, (t13 * C13 + t23 * C23 + t33 * C33) * w
-    kh = k_hg[e]
-    h0x, h0y, h0z, h1x, h1y, h1z = hX[e, 0, 0], hX[e, 0, 1], hX[e, 0, 2], hX[e, 1, 0], hX[e, 1, 1], hX[e, 1, 2]
-    h2x, h2y, h2z, h3x, h3y, h3z = hX[e, 2, 0], hX[e, 2, 1], hX[e, 2, 2], hX[e, 3, 0], hX[e, 3, 1], hX[e, 3, 2]
-    q0x, q0y, q0z = a0x - (h0x * H11 + h0y * H12 + h0z * H13), a0y - (h0x * H21 + h0y * H22 + h0z * H23), a0z - (h0x * H31 + h0y * H32 + h0z * H33)
-    q1x, q1y, q1z = a1x - (h1x * H11 + h1y * H12 + h1z * H13), a1y - (h1x * H21 + h1y * H22 + h1z * H23), a1z - (h1x * H31 + h1y * H32 + h1z * H33)
-    q2x, q2y, q2z = a2x - (h2x * H11 + h2y * H12 + h2z * H13), a2y - (h2x * H21 + h2y * H22 + h2z * H23), a2z - (h2x * H31 + h2y * H32 + h2z * H33)
-    q3x, q3y, q3z = a3x - (h3x * H11 + h3y * H12 + h3z * H13), a3y - (h3x * H21 + h3y * H22 + h3z * H23), a3z - (h3x * H31 + h3y * H32 + h3z * H33)
-    e_hg = 0.5 * kh * (q0x * q0x + q0y * q0y + q0z * q0z + q1x * q1x + q1y * q1y + q1z * q1z
-                       + q2x * q2x + q2y * q2y + q2z * q2z + q3x * q3x + q3y * q3y + q3z * q3z)
-    if beta != 0.0:         # the same Kelvin-Voigt damping on the hourglass modes: q += beta dq/dt
-        w0x, w0y, w0z = w0x - (h0x * L11 + h0y * L12 + h0z * L13), w0y - (h0x * L21 + h0y * L22 + h0z * L23), w0z - (h0x * L31 + h0y * L32 + h0z * L33)
-        w1x, w1y, w1z = w1x - (h1x * L11 + h1y * L12 + h1z * L13), w1y - (h1x * L21 + h1y * L22 + h1z * L23), w1z - (h1x * L31 + h1y * L32 + h1z * L33)
-        w2x, w2y, w2z = w2x - (h2x * L11 + h2y * L12 + h2z * L13), w2y - (h2x * L21 + h2y * L22 + h2z * L23), w2z - (h2x * L31 + h2y * L32 + h2z * L33)
-        w3x, w3y, w3z = w3x - (h3x * L11 + h3y * L12 + h3z * L13), w3y - (h3x * L21 + h3y * L22 + h3z * L23), w3z - (h3x * L31 + h3y * L32 + h3z * L33)
-        power += beta * kh * (w0x * w0x + w0y * w0y + w0z * w0z + w1x * w1x + w1y * w1y + w1z * w1z
-                              + w2x * w2x + w2y * w2y + w2z * w2z + w3x * w3x + w3y * w3y + w3z * w3z)
-        q0x, q0y, q0z, q1x, q1y, q1z = q0x + beta * w0x, q0y + beta * w0y, q0z + beta * w0z, q1x + beta * w1x, q1y + beta * w1y, q1z + beta * w1z
-        q2x, q2y, q2z, q3x, q3y, q3z = q2x + beta * w2x, q2y + beta * w2y, q2z + beta * w2z, q3x + beta * w3x, q3y + beta * w3y, q3z + beta * w3z
-    q0x, q0y, q0z, q1x, q1y, q1z = kh * q0x, kh * q0y, kh * q0z, kh * q1x, kh * q1y, kh * q1z
-    q2x, q2y, q2z, q3x, q3y, q3z = kh * q2x, kh * q2y, kh * q2z, kh * q3x, kh * q3y, kh * q3z
-    psi = V0[e] * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
-    return (P11 - (q0x * h0x + q1x * h1x + q2x * h2x + q3x * h3x), P12 - (q0x * h0y + q1x * h1y + q2x * h2y + q3x * h3y),
-            P13 - (q0x * h0z + q1x * h1z + q2x * h2z + q3x * h3z), P21 - (q0y * h0x + q1y * h1x + q2y * h2x + q3y * h3x),
-            P22 - (q0y * h0y + q1y * h1y + q2y * h2y + q3y * h3y), P23 - (q0y * h0z + q1y * h1z + q2y * h2z + q3y * h3z),
-            P31 - (q0z * h0x + q1z * h1x + q2z * h2x + q3z * h3x), P32 - (q0z * h0y + q1z * h1y + q2z * h2y + q3z * h3y),
-            P33 - (q0z * h0z + q1z * h1z + q2z * h2z + q3z * h3z),
-            q0x, q0y, q0z, q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, J, psi, e_hg, power)
+    psi = V0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    # M = V0 P - Q hX (the hourglass force folded into the stress term)
+    M11 = ((t11 * C11 + t12 * C21 + t13 * C31) * w + V11) - (Q0x * h0x + Q1x * h1x + Q2x * h2x + Q3x * h3x)
+    M12 = ((t11 * C12 + t12 * C22 + t13 * C32) * w + V12) - (Q0x * h0y + Q1x * h1y + Q2x * h2y + Q3x * h3y)
+    M13 = ((t11 * C13 + t12 * C23 + t13 * C33) * w + V13) - (Q0x * h0z + Q1x * h1z + Q2x * h2z + Q3x * h3z)
+    M21 = ((t12 * C11 + t22 * C21 + t23 * C31) * w + V21) - (Q0y * h0x + Q1y * h1x + Q2y * h2x + Q3y * h3x)
+    M22 = ((t12 * C12 + t22 * C22 + t23 * C32) * w + V22) - (Q0y * h0y + Q1y * h1y + Q2y * h2y + Q3y * h3y)
+    M23 = ((t12 * C13 + t22 * C23 + t23 * C33) * w + V23) - (Q0y * h0z + Q1y * h1z + Q2y * h2z + Q3y * h3z)
+    M31 = ((t13 * C11 + t23 * C21 + t33 * C31) * w + V31) - (Q0z * h0x + Q1z * h1x + Q2z * h2x + Q3z * h3x)
+    M32 = ((t13 * C12 + t23 * C22 + t33 * C32) * w + V32) - (Q0z * h0y + Q1z * h1y + Q2z * h2y + Q3z * h3y)
+    M33 = ((t13 * C13 + t23 * C23 + t33 * C33) * w + V33) - (Q0z * h0z + Q1z * h1z + Q2z * h2z + Q3z * h3z)
+    return (M11, M12, M13, M21, M22, M23, M31, M32, M33,
+            Q0x, Q0y, Q0z, Q1x, Q1y, Q1z, Q2x, Q2y, Q2z, Q3x, Q3y, Q3z,
+            J, psi, e_hg, power, work, V11, V12, V13, V21, V22, V23, V31, V32, V33,
+            d0x, d0y, d0z, d1x, d1y, d1z, d2x, d2y, d2z, d3x, d3y, d3z)
 
 
-@njit(cache=True, inline="always", fastmath=_FM)
-def node_force(e, a, B, r, s0, s1, s2, s3):
-    """Force (N) on local node a of element e from the resultants ``r`` of :func:`h8_element`;
-    s0..s3 = HG[:, a] (passed as literals so that the compiler folds them)."""
-    bx, by, bz = B[e, 0, a], B[e, 1, a], B[e, 2, a]
-    fx = r[0] * bx + r[1] * by + r[2] * bz + (s0 * r[9] + s1 * r[12] + s2 * r[15] + s3 * r[18])
-    fy = r[3] * bx + r[4] * by + r[5] * bz + (s0 * r[10] + s1 * r[13] + s2 * r[16] + s3 * r[19])
-    fz = r[6] * bx + r[7] * by + r[8] * bz + (s0 * r[11] + s1 * r[14] + s2 * r[17] + s3 * r[20])
-    return fx, fy, fz
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _node_forces(mq, b):
+    """Nodal forces f_Ai = M_iJ B_JA + HG_cA Q_ci (24, N) from ``mq`` = (M (9), Q (12), ...) of
+    :func:`_material` and B."""
+    M11, M12, M13, M21, M22, M23, M31, M32, M33 = mq[0], mq[1], mq[2], mq[3], mq[4], mq[5], mq[6], mq[7], mq[8]
+    Q0x, Q0y, Q0z, Q1x, Q1y, Q1z = mq[9], mq[10], mq[11], mq[12], mq[13], mq[14]
+    Q2x, Q2y, Q2z, Q3x, Q3y, Q3z = mq[15], mq[16], mq[17], mq[18], mq[19], mq[20]
+    (bx0, bx1, bx2, bx3, bx4, bx5, bx6, bx7, by0, by1, by2, by3, by4, by5, by6, by7,
+     bz0, bz1, bz2, bz3, bz4, bz5, bz6, bz7) = b
+    gx0, gx1, gx2, gx3, gx4, gx5, gx6, gx7 = _hg_nodes(Q0x, Q1x, Q2x, Q3x)
+    gy0, gy1, gy2, gy3, gy4, gy5, gy6, gy7 = _hg_nodes(Q0y, Q1y, Q2y, Q3y)
+    gz0, gz1, gz2, gz3, gz4, gz5, gz6, gz7 = _hg_nodes(Q0z, Q1z, Q2z, Q3z)
+    return (M11 * bx0 + M12 * by0 + M13 * bz0 + gx0, M21 * bx0 + M22 * by0 + M23 * bz0 + gy0,
+            M31 * bx0 + M32 * by0 + M33 * bz0 + gz0,
+            M11 * bx1 + M12 * by1 + M13 * bz1 + gx1, M21 * bx1 + M22 * by1 + M23 * bz1 + gy1,
+            M31 * bx1 + M32 * by1 + M33 * bz1 + gz1,
+            M11 * bx2 + M12 * by2 + M13 * bz2 + gx2, M21 * bx2 + M22 * by2 + M23 * bz2 + gy2,
+            M31 * bx2 + M32 * by2 + M33 * bz2 + gz2,
+            M11 * bx3 + M12 * by3 + M13 * bz3 + gx3, M21 * bx3 + M22 * by3 + M23 * bz3 + gy3,
+            M31 * bx3 + M32 * by3 + M33 * bz3 + gz3,
+            M11 * bx4 + M12 * by4 + M13 * bz4 + gx4, M21 * bx4 + M22 * by4 + M23 * bz4 + gy4,
+            M31 * bx4 + M32 * by4 + M33 * bz4 + gz4,
+            M11 * bx5 + M12 * by5 + M13 * bz5 + gx5, M21 * bx5 + M22 * by5 + M23 * bz5 + gy5,
+            M31 * bx5 + M32 * by5 + M33 * bz5 + gz5,
+            M11 * bx6 + M12 * by6 + M13 * bz6 + gx6, M21 * bx6 + M22 * by6 + M23 * bz6 + gy6,
+            M31 * bx6 + M32 * by6 + M33 * bz6 + gz6,
+            M11 * bx7 + M12 * by7 + M13 * bz7 + gx7, M21 * bx7 + M22 * by7 + M23 * bz7 + gy7,
+            M31 * bx7 + M32 * by7 + M33 * bz7 + gz7)
 
 
-CHUNK = 256         # elements per call of :func:`element_block`
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact):
+    """Internal forces of one element (tuples and scalars in, scalars out, inlined): the
+    composition :func:`_gradients` -> :func:`_material` -> :func:`_node_forces`, which the block
+    kernels run as three SIMD loops.
 
+    ``ue`` = (u0x, u0y, u0z, ..., u7z) u_n (m) and ``ve`` v_{n-1/2} (m/s) at the 8 nodes, ``b`` =
+    B[J, A] (24, J-major, 1/m), ``hx`` = hX[c, J] (12, m), V0 (m^3), k_hg (N/m), Le (m), ``mat`` =
+    (mu, K, rho, cd, b1, b2, beta) and the previous step's viscous stress ``prev`` (21).
+    ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
+    returns zeros but det F when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for the
+    SIMD loop; valid for |det F - 1| < :data:`CBRT_RANGE`).
 
-@njit(cache=True, fastmath=_FM)
-def element_block(e0, e1, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                  fe, offset, J_el, e_strain, e_hg, e_vd):
-    """Elements e0 <= e < e1 into ``fe[e - offset]`` (8, 3) (N); fills ``J_el[e]``, ``e_strain[e]``,
-    ``e_hg[e]`` (when ``with_energy``), accumulates ``e_vd[e]`` += viscous work (J).
+    Returns
+    -------
+    tuple of 50 floats: the nodal forces f_Ai (24, row 3 A + i, N), det F, strain energy (J),
+    hourglass energy (J), viscous power at v_{n-1/2} (W), the power of this and of the previous
+    step's viscous forces on v_{n-1/2} (W), and this step's generalized viscous stress V = V0 P_v
+    (9, row-major, N m) and hourglass damping d = beta k dq/dt (12, c-major, N): the viscous part of
+    the nodal forces is ``f_v,Ai = V_iJ B_JA + d_ci gamma_cA``. The viscous stress is the bulk
+    viscosity plus the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I),
+    D = sym(dF/dt F^-1), also on the hourglass modes (computed with beta, no branch: beta = 0
+    gives exact zeros).
 
-    Both assemblies call this one compiled function, so their element forces are the same bits.
+    Booking the viscous work exactly (as in 2D, :func:`detachwave.kernels.q4.q4_element`): the
+    element pass of step n+1 sees v_{n+1/2} and both stresses, so it books
+    ``(f_v,n + f_v,n+1) . v_{n+1/2} = (V + V_prev) : L + (d + d_prev) . w`` with L = dv/dX and the
+    hourglass rates w_ci = gamma_cA v_Ai. The viscous stress and this work do not depend on
+    J^(-1/3).
     """
-    for e in range(e0, e1):
-        r = h8_element(e, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta)
-        k = e - offset
-        fe[k, 0, 0], fe[k, 0, 1], fe[k, 0, 2] = node_force(e, 0, B, r, 1.0, 1.0, 1.0, -1.0)
-        fe[k, 1, 0], fe[k, 1, 1], fe[k, 1, 2] = node_force(e, 1, B, r, 1.0, -1.0, -1.0, 1.0)
-        fe[k, 2, 0], fe[k, 2, 1], fe[k, 2, 2] = node_force(e, 2, B, r, -1.0, -1.0, 1.0, -1.0)
-        fe[k, 3, 0], fe[k, 3, 1], fe[k, 3, 2] = node_force(e, 3, B, r, -1.0, 1.0, -1.0, 1.0)
-        fe[k, 4, 0], fe[k, 4, 1], fe[k, 4, 2] = node_force(e, 4, B, r, -1.0, -1.0, 1.0, 1.0)
-        fe[k, 5, 0], fe[k, 5, 1], fe[k, 5, 2] = node_force(e, 5, B, r, -1.0, 1.0, -1.0, -1.0)
-        fe[k, 6, 0], fe[k, 6, 1], fe[k, 6, 2] = node_force(e, 6, B, r, 1.0, 1.0, 1.0, 1.0)
-        fe[k, 7, 0], fe[k, 7, 1], fe[k, 7, 2] = node_force(e, 7, B, r, 1.0, -1.0, -1.0, -1.0)
-        J_el[e] = r[21]
-        e_vd[e] += r[24] * dt
-        if with_energy:
-            e_strain[e] = r[22]
-            e_hg[e] = r[23]
+    r = _material(_gradients(ue, b), _gradients(ve, b), hx, V0, kh, Lc, mat, prev, exact)
+    return _node_forces(r, b) + r[21:]
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _element(k, nod, geo, mat, vis, exact):
+    """:func:`h8_element` of element k of a block: ``nod``, ``geo`` and ``vis`` are the block's
+    buffers (views that start at the block, so that every index is provably >= 0 and the compiler
+    emits contiguous SIMD loads, not gathers)."""
+    ue = (nod[k], nod[RS + k], nod[2 * RS + k], nod[3 * RS + k], nod[4 * RS + k], nod[5 * RS + k],
+          nod[6 * RS + k], nod[7 * RS + k], nod[8 * RS + k], nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k],
+          nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k], nod[15 * RS + k], nod[16 * RS + k], nod[17 * RS + k],
+          nod[18 * RS + k], nod[19 * RS + k], nod[20 * RS + k], nod[21 * RS + k], nod[22 * RS + k], nod[23 * RS + k])
+    ve = (nod[24 * RS + k], nod[25 * RS + k], nod[26 * RS + k], nod[27 * RS + k], nod[28 * RS + k], nod[29 * RS + k],
+          nod[30 * RS + k], nod[31 * RS + k], nod[32 * RS + k], nod[33 * RS + k], nod[34 * RS + k], nod[35 * RS + k],
+          nod[36 * RS + k], nod[37 * RS + k], nod[38 * RS + k], nod[39 * RS + k], nod[40 * RS + k], nod[41 * RS + k],
+          nod[42 * RS + k], nod[43 * RS + k], nod[44 * RS + k], nod[45 * RS + k], nod[46 * RS + k], nod[47 * RS + k])
+    b = (geo[k], geo[RS + k], geo[2 * RS + k], geo[3 * RS + k], geo[4 * RS + k], geo[5 * RS + k],
+         geo[6 * RS + k], geo[7 * RS + k], geo[8 * RS + k], geo[9 * RS + k], geo[10 * RS + k], geo[11 * RS + k],
+         geo[12 * RS + k], geo[13 * RS + k], geo[14 * RS + k], geo[15 * RS + k], geo[16 * RS + k], geo[17 * RS + k],
+         geo[18 * RS + k], geo[19 * RS + k], geo[20 * RS + k], geo[21 * RS + k], geo[22 * RS + k], geo[23 * RS + k])
+    hx = (geo[24 * RS + k], geo[25 * RS + k], geo[26 * RS + k], geo[27 * RS + k], geo[28 * RS + k], geo[29 * RS + k],
+          geo[30 * RS + k], geo[31 * RS + k], geo[32 * RS + k], geo[33 * RS + k], geo[34 * RS + k], geo[35 * RS + k])
+    prev = (vis[k], vis[RS + k], vis[2 * RS + k], vis[3 * RS + k], vis[4 * RS + k], vis[5 * RS + k],
+            vis[6 * RS + k], vis[7 * RS + k], vis[8 * RS + k], vis[9 * RS + k], vis[10 * RS + k], vis[11 * RS + k],
+            vis[12 * RS + k], vis[13 * RS + k], vis[14 * RS + k], vis[15 * RS + k], vis[16 * RS + k], vis[17 * RS + k],
+            vis[18 * RS + k], vis[19 * RS + k], vis[20 * RS + k])
+    return h8_element(ue, ve, b, hx, geo[G_V0 * RS + k], geo[G_KHG * RS + k], geo[G_LE * RS + k], mat, prev, exact)
+
+
+@njit(cache=True)
+def scratch():
+    """The block buffers ``nod`` (N_NOD RS,) and ``out`` (N_OUT RS,). Two allocations: slices of one
+    would be typed as arrays of any layout, whose runtime strides turn the SIMD loads into gathers."""
+    return np.empty(N_NOD * RS), np.empty(N_OUT * RS)
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _gather_block(e0, n, u, v, conn, nod, geo_next):
+    """The nodal displacements and velocities of elements e0 .. e0 + n - 1 into ``nod``; prefetches
+    the next block's ``geo`` (a view that starts at it) on the way."""
+    conn_c = conn[e0:e0 + n]        # a view that starts at the block: k >= 0, no wraparound code
+    for k in range(n):
+        for j in range(PF_GEO):
+            prefetch(geo_next, (PF_GEO * k + j) * 8)
+        a = np.uint64(conn_c[k, 0])
+        nod[k], nod[RS + k], nod[2 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[24 * RS + k], nod[25 * RS + k], nod[26 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 1])
+        nod[3 * RS + k], nod[4 * RS + k], nod[5 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[27 * RS + k], nod[28 * RS + k], nod[29 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 2])
+        nod[6 * RS + k], nod[7 * RS + k], nod[8 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[30 * RS + k], nod[31 * RS + k], nod[32 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 3])
+        nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[33 * RS + k], nod[34 * RS + k], nod[35 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 4])
+        nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[36 * RS + k], nod[37 * RS + k], nod[38 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 5])
+        nod[15 * RS + k], nod[16 * RS + k], nod[17 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[39 * RS + k], nod[40 * RS + k], nod[41 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 6])
+        nod[18 * RS + k], nod[19 * RS + k], nod[20 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[42 * RS + k], nod[43 * RS + k], nod[44 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+        a = np.uint64(conn_c[k, 7])
+        nod[21 * RS + k], nod[22 * RS + k], nod[23 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
+        nod[45 * RS + k], nod[46 * RS + k], nod[47 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _compute_block(n, nod, geo, mat, vis, out):
+    """The element arithmetic of a block, branch-free on contiguous buffers (SIMD lanes): the
+    forces and the values O_J.. into ``out``, this step's viscous state over the previous one in
+    ``vis`` (element k reads and writes only its own column, rows RS apart: no dependence)."""
+    for k in range(n):
+        r = _element(k, nod, geo, mat, vis, False)
+        out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
+        out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
+        out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
+        out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
+        out[16 * RS + k], out[17 * RS + k], out[18 * RS + k], out[19 * RS + k] = r[16], r[17], r[18], r[19]
+        out[20 * RS + k], out[21 * RS + k], out[22 * RS + k], out[23 * RS + k] = r[20], r[21], r[22], r[23]
+        out[24 * RS + k], out[25 * RS + k], out[26 * RS + k], out[27 * RS + k] = r[24], r[25], r[26], r[27]
+        out[28 * RS + k] = r[28]
+        vis[k], vis[RS + k], vis[2 * RS + k], vis[3 * RS + k] = r[29], r[30], r[31], r[32]
+        vis[4 * RS + k], vis[5 * RS + k], vis[6 * RS + k], vis[7 * RS + k] = r[33], r[34], r[35], r[36]
+        vis[8 * RS + k], vis[9 * RS + k], vis[10 * RS + k], vis[11 * RS + k] = r[37], r[38], r[39], r[40]
+        vis[12 * RS + k], vis[13 * RS + k], vis[14 * RS + k], vis[15 * RS + k] = r[41], r[42], r[43], r[44]
+        vis[16 * RS + k], vis[17 * RS + k], vis[18 * RS + k], vis[19 * RS + k] = r[45], r[46], r[47], r[48]
+        vis[20 * RS + k] = r[49]
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _redo_exact(n, nod, geo, mat, vis, out):
+    """The elements of a block with |det F - 1| >= CBRT_RANGE (or NaN) again, with the exact cube
+    root: their forces and energies (the booked work and the viscous state of the SIMD pass stand:
+    they do not depend on the cube root; ``vis`` holds this step's state by now, so the work this
+    call computes is not used); zeros, also of the work and the state, where det F <= 0. Returns
+    the number of elements with det F <= 0 or NaN."""
+    inverted = 0
+    for k in range(n):
+        J = out[O_J * RS + k]
+        if not abs(J - 1.0) < CBRT_RANGE:
+            r = _element(k, nod, geo, mat, vis, True)
+            out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
+            out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
+            out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
+            out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
+            out[16 * RS + k], out[17 * RS + k], out[18 * RS + k], out[19 * RS + k] = r[16], r[17], r[18], r[19]
+            out[20 * RS + k], out[21 * RS + k], out[22 * RS + k], out[23 * RS + k] = r[20], r[21], r[22], r[23]
+            out[O_PSI * RS + k], out[O_HG * RS + k], out[O_POW * RS + k] = r[O_PSI], r[O_HG], r[O_POW]
+            if not J > 0.0:
+                inverted += 1
+                out[O_WORK * RS + k] = 0.0
+                for i in range(N_VIS):
+                    vis[i * RS + k] = 0.0
+    return inverted
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def element_block(c, ne, u, v, conn, geo, mat, vis, nod, out):
+    """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into
+    ``out[(3 A + i) RS + k]`` (N) and the other values of :func:`h8_element` into the rows ``O_*``;
+    this step's viscous stress replaces the previous one in ``vis``. ``nod`` (N_NOD RS,) and
+    ``out`` (N_OUT RS,) are scratch buffers (:func:`scratch`); ``mat`` = (mu, K, rho, cd, b1, b2,
+    beta).
+
+    Three steps: gather the nodal values (indirect, scalar); the element arithmetic, branch-free on
+    contiguous buffers (SIMD lanes), which also replaces the viscous state; redo, with the exact
+    cube root, the (rare) elements with |det F - 1| >= :data:`CBRT_RANGE` (forces zero where
+    det F <= 0; the viscous stress and the booked work do not depend on the cube root). Both
+    assemblies call this one function, so their element forces are the same bits.
+    Returns (elements in the block, elements with det F <= 0 or NaN).
+    """
+    e0 = c * NB
+    n = min(NB, ne - e0)
+    geo_c = geo[c * (N_GEO * RS):(c + 1) * (N_GEO * RS)]
+    vis_c = vis[c * (N_VIS * RS):(c + 1) * (N_VIS * RS)]
+    _gather_block(e0, n, u, v, conn, nod, geo[(c + 1) * (N_GEO * RS):])
+    _compute_block(n, nod, geo_c, mat, vis_c, out)
+    bad = 0
+    for k in range(n):
+        if not abs(out[O_J * RS + k] - 1.0) < CBRT_RANGE:
+            bad += 1
+    inverted = 0
+    if bad > 0:
+        inverted = _redo_exact(n, nod, geo_c, mat, vis_c, out)
+    return n, inverted
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd):
+    """Per-element values of block c from ``out``: det F into ``J_el`` and, when ``with_energy``,
+    the energies (J) into ``e_strain``, ``e_hg`` and ``e_vd`` (viscous power x dt)."""
+    e0 = c * NB
+    J_c = J_el[e0:e0 + n]       # views that start at the block: indices provably >= 0 (SIMD)
+    for k in range(n):
+        J_c[k] = out[O_J * RS + k]
+    if with_energy:
+        s_c, h_c, d_c = e_strain[e0:e0 + n], e_hg[e0:e0 + n], e_vd[e0:e0 + n]
+        for k in range(n):
+            s_c[k] = out[O_PSI * RS + k]
+            h_c[k] = out[O_HG * RS + k]
+            d_c[k] = out[O_POW * RS + k] * dt
 
 
 @njit(cache=True, parallel=True)
-def element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                   fe, J_el, e_strain, e_hg, e_vd):
-    """Parallel element pass (chunks of :data:`CHUNK` elements).
+def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+                   fe, vis, J_el, e_strain, e_hg, e_vd):
+    """Parallel element pass (runs of blocks of :data:`NB` elements, one scratch per run).
 
     Parameters
     ----------
     u, v : (n_nodes, 3) float64
         Displacements u_n (m) and velocities v_{n-1/2} (m/s).
-    conn : (n_el, 8) int64; B : (n_el, 3, 8); V0, k_hg, Le : (n_el,); hX : (n_el, 4, 3)
-        Connectivity, uniform gradients (1/m), volumes (m^3), hourglass stiffness (N/m),
-        characteristic lengths (m), hourglass projections of the reference positions (m).
+    conn : (n_el, 8) uint32; geo : flat float64
+        Connectivity and element data in the layout of :func:`pack`.
     mu, K, rho, cd, b1, b2, beta, dt : float
         Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1),
         stiffness-proportional damping time (s), step (s).
 
-    Fills ``fe`` (n_el, 8, 3) element nodal forces (N), ``J_el`` (n_el,) det F and, when
-    ``with_energy``, ``e_strain``/``e_hg`` (n_el,) (J); accumulates ``e_vd`` += viscous work (J).
+    Fills ``fe`` (n_el, 24) element nodal forces (column 3 A + i, N), ``J_el`` (n_el,) det F and,
+    when ``with_energy``, ``e_strain``/``e_hg`` (n_el,) (J) and ``e_vd`` (n_el,) = viscous power at
+    v_{n-1/2} x dt (J, a diagnostic). Updates ``vis`` (:func:`vis_state`) to this step's viscous
+    stress. Returns (the power of this and the previous step's viscous forces on v_{n-1/2}, W;
+    the number of elements with det F <= 0 or NaN).
     """
     ne = conn.shape[0]
-    for c in prange((ne + CHUNK - 1) // CHUNK):
-        element_block(c * CHUNK, min(ne, (c + 1) * CHUNK), u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd,
-                      b1, b2, beta, dt, with_energy, fe, 0, J_el, e_strain, e_hg, e_vd)
+    nb = n_blocks(ne)
+    mat = (mu, K, rho, cd, b1, b2, beta)
+    runs = min(nb, RUNS)
+    work_c = np.zeros(nb)
+    bad_r = np.zeros(max(runs, 1), np.int64)
+    for r in prange(runs):
+        nod, out = scratch()
+        for c in range(r * nb // runs, (r + 1) * nb // runs):
+            n, bad = element_block(c, ne, u, v, conn, geo, mat, vis, nod, out)
+            bad_r[r] += bad
+            fe_c = fe[c * NB:c * NB + n]
+            vis_next = vis[(c + 2) * (N_VIS * RS):]
+            wb = 0.0
+            for k in range(n):
+                for j in range(PF_VIS):
+                    prefetch(vis_next, (PF_VIS * k + j) * 8)
+                for i in range(24):
+                    fe_c[k, i] = out[i * RS + k]
+                wb += out[O_WORK * RS + k]                # ascending k: the scatter's sum
+            work_c[c] = wb
+            _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd)
+    work = 0.0
+    for c in range(nb):                              # ascending: the same sum as the scatter's
+        work += work_c[c]
+    return work, bad_r.sum()
 
 
 @njit(cache=True)
-def element_forces_scatter(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                           f_int, J_el, e_strain, e_hg, e_vd):
-    """Serial twin of :func:`element_forces` + gather: each chunk's element forces go through a
-    small buffer and are scattered into ``f_int`` (n_nodes, 3), zeroed first, in ascending element
-    order (bit-identical to the gather)."""
+def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
+                           f_int, vis, J_el, e_strain, e_hg, e_vd):
+    """Serial twin of :func:`element_forces` + :func:`gather_h8`: each block's forces are
+    scattered into ``f_int`` (n_nodes, 3), zeroed first, in ascending element order
+    (bit-identical to the gather); returns what :func:`element_forces` returns."""
     f_int[:] = 0.0
     ne = conn.shape[0]
-    buf = np.empty((CHUNK, 8, 3))
-    for e0 in range(0, ne, CHUNK):
-        e1 = min(ne, e0 + CHUNK)
-        element_block(e0, e1, u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                      buf, e0, J_el, e_strain, e_hg, e_vd)
-        for e in range(e0, e1):
-            for a in range(8):
-                n = conn[e, a]
-                f_int[n, 0] += buf[e - e0, a, 0]
-                f_int[n, 1] += buf[e - e0, a, 1]
-                f_int[n, 2] += buf[e - e0, a, 2]
+    mat = (mu, K, rho, cd, b1, b2, beta)
+    nod, out = scratch()
+    work = 0.0
+    inverted = 0
+    for c in range(n_blocks(ne)):
+        n, bad = element_block(c, ne, u, v, conn, geo, mat, vis, nod, out)
+        inverted += bad
+        vis_next = vis[(c + 2) * (N_VIS * RS):]
+        conn_c = conn[c * NB:c * NB + n]
+        wb = 0.0
+        for k in range(n):
+            for j in range(PF_VIS):
+                prefetch(vis_next, (PF_VIS * k + j) * 8)
+            wb += out[O_WORK * RS + k]
+            a = np.uint64(conn_c[k, 0])
+            f_int[a, 0] += out[k]
+            f_int[a, 1] += out[RS + k]
+            f_int[a, 2] += out[2 * RS + k]
+            a = np.uint64(conn_c[k, 1])
+            f_int[a, 0] += out[3 * RS + k]
+            f_int[a, 1] += out[4 * RS + k]
+            f_int[a, 2] += out[5 * RS + k]
+            a = np.uint64(conn_c[k, 2])
+            f_int[a, 0] += out[6 * RS + k]
+            f_int[a, 1] += out[7 * RS + k]
+            f_int[a, 2] += out[8 * RS + k]
+            a = np.uint64(conn_c[k, 3])
+            f_int[a, 0] += out[9 * RS + k]
+            f_int[a, 1] += out[10 * RS + k]
+            f_int[a, 2] += out[11 * RS + k]
+            a = np.uint64(conn_c[k, 4])
+            f_int[a, 0] += out[12 * RS + k]
+            f_int[a, 1] += out[13 * RS + k]
+            f_int[a, 2] += out[14 * RS + k]
+            a = np.uint64(conn_c[k, 5])
+            f_int[a, 0] += out[15 * RS + k]
+            f_int[a, 1] += out[16 * RS + k]
+            f_int[a, 2] += out[17 * RS + k]
+            a = np.uint64(conn_c[k, 6])
+            f_int[a, 0] += out[18 * RS + k]
+            f_int[a, 1] += out[19 * RS + k]
+            f_int[a, 2] += out[20 * RS + k]
+            a = np.uint64(conn_c[k, 7])
+            f_int[a, 0] += out[21 * RS + k]
+            f_int[a, 1] += out[22 * RS + k]
+            f_int[a, 2] += out[23 * RS + k]
+        work += wb
+        _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd)
+    return work, inverted
+
+
+@njit(cache=True, parallel=True)
+def gather_h8(fe, node_ptr, node_slot, f_int):
+    """Race-free assembly of :func:`element_forces`' ``fe`` (n_el, 24): node n sums the slots
+    ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (e * 8 + A) in ascending element order.
+
+    Fills ``f_int`` (n_nodes, 3), N.
+    """
+    flat = fe.reshape(-1)
+    for n in prange(f_int.shape[0]):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(node_ptr[n], node_ptr[n + 1]):
+            j = np.uint64(3 * node_slot[k])          # e * 24 + 3 A
+            s0 += flat[j]
+            s1 += flat[j + np.uint64(1)]
+            s2 += flat[j + np.uint64(2)]
+        f_int[n, 0] = s0
+        f_int[n, 1] = s1
+        f_int[n, 2] = s2
 
 
 def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, beta=0.0):

@@ -26,6 +26,7 @@ from numba import njit, prange
 _FM = {"contract"}
 NB = 128            # elements per block: the block's buffers stay in L1/L2 until scattered
 RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
+PAR_BLOCKS = 8      # blocks per parallel task (one scratch allocation each)
 
 # rows of the packed element data (see :func:`pack`)
 G_BX, G_BY, G_T, G_A0, G_KHG, G_LE = 0, 2, 4, 6, 7, 8
@@ -383,13 +384,17 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energ
     """
     ne = conn.shape[1]
     mat = (mu, K, rho, cd, b1, b2, beta)
-    for c in prange(n_blocks(ne)):
-        nod, out = scratch()
-        n = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_work, e_strain, e_hg, e_vd,
-                          nod, out)
-        for i in range(8):
-            for k in range(n):
-                fe[i, c * NB + k] = out[i * RS + k]
+    nb = n_blocks(ne)
+    for s in prange((nb + PAR_BLOCKS - 1) // PAR_BLOCKS):
+        nod, out = scratch()                    # one scratch pair per PAR_BLOCKS blocks
+        for c in range(s * PAR_BLOCKS, min(nb, (s + 1) * PAR_BLOCKS)):
+            n = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_work, e_strain, e_hg,
+                              e_vd, nod, out)
+            e0 = c * NB
+            for i in range(8):
+                row = fe[i, e0:e0 + n]
+                for k in range(n):
+                    row[k] = out[i * RS + k]
 
 
 @njit(cache=True)

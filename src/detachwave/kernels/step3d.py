@@ -9,21 +9,21 @@ The same named sub-steps as the 2D loop (:mod:`detachwave.kernels.step`)::
 
 The substrate moves along +x; friction is a vector in the plane (isotropic Coulomb). ``par`` and
 ``acc`` follow the 2D layout (:mod:`detachwave.kernels.step`), whose ``A_FTY`` holds the
-tangential force along y. The viscous work is booked from the element power at v_{n-1/2} (the 2D
-loop books it exactly from the viscous nodal forces).
+tangential force along y. The viscous work is booked exactly, as in 2D: the element pass of step
+n+1 books the work of the viscous nodal forces of steps n and n+1 over [t_n, t_{n+1}] into
+``acc[A_VD]`` from the per-element viscous state ``vis`` (:func:`detachwave.kernels.h8.h8_element`).
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from detachwave.kernels.h8 import element_forces, element_forces_scatter
-from detachwave.kernels.q4 import gather
+from detachwave.kernels.h8 import element_forces, element_forces_scatter, gather_h8
 
 # the parameter and accumulator layout, and the sub-steps that do not depend on the element or the
 # contact plane, are the 2D loop's
 from detachwave.kernels.step import (  # noqa: E402,F401
-    A_FD, A_FD_AHEAD, A_FN, A_FT, A_FTY, A_SUB_V, A_SUB_X, A_VD_DAMP, A_WK, A_WK_AHEAD, N_ACC, N_PAR,
+    A_FD, A_FD_AHEAD, A_FN, A_FT, A_FTY, A_SUB_V, A_SUB_X, A_VD, A_VD_DAMP, A_WK, A_WK_AHEAD, N_ACC, N_PAR,
     P_ALPHA, P_B1, P_B2, P_BETA, P_CD, P_DECAY, P_K, P_MU, P_MU_K, P_MU_S, P_PENALTY, P_RAMP, P_RHO,
     P_T_ALPHA_END, P_T_SLIDE, P_V, finish_step, predict_and_prescribe, restore_roles)
 
@@ -100,17 +100,18 @@ def _contact(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_a
 
 
 @njit(cache=True)
-def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
-            conn, B, V0, hX, k_hg, Le, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
+def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, mass,
+            conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
     (-1 - steps when an element inverts: J <= 0 or NaN).
 
-    Arrays as in :func:`detachwave.kernels.step.advance` with 3 components per node (N, m, m/s),
-    H8 geometry (``B`` (n_el, 3, 8), ``V0``, ``hX`` (n_el, 4, 3)), ``fe`` (n_el, 8, 3) and ``f_t``
-    (n_c, 2). ``serial`` selects the one-thread scatter assembly (bit-identical to the gather).
-    On return ``v`` holds v_{n+1/2} of the last step and ``vn`` v_{n-1/2}; e_strain/e_hg hold the
-    energies at the start of the last step.
+    Arrays as in :func:`detachwave.kernels.step.advance` with 3 components per node (N, m, m/s):
+    ``conn`` (n_el, 8) uint32 and ``geo`` in the layout of :func:`detachwave.kernels.h8.pack`,
+    ``vis`` the last step's viscous stress (:func:`detachwave.kernels.h8.vis_state`), ``fe``
+    (n_el, 24) (parallel assembly only) and ``f_t`` (n_c, 2). ``serial`` selects the one-thread
+    scatter assembly (bit-identical to the gather). On return ``v`` holds v_{n+1/2} of the last
+    step and ``vn`` v_{n-1/2}; e_strain/e_hg/e_vd hold the energies at the start of the last step.
     """
     taken = 0
     swapped = False
@@ -120,13 +121,15 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, mass,
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
         if serial:
-            element_forces_scatter(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
-                                   last, f_int, J_el, e_strain, e_hg, e_vd)
+            work, inverted = element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg,
+                                                    last, f_int, vis, J_el, e_strain, e_hg, e_vd)
         else:
-            element_forces(u, v, conn, B, V0, hX, k_hg, Le, mu, K, rho, cd, b1, b2, beta, dt_avg,
-                           last, fe, J_el, e_strain, e_hg, e_vd)
-            gather(fe, node_ptr, node_slot, f_int)
-        if not np.min(J_el) > 0.0:
+            work, inverted = element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg,
+                                            last, fe, vis, J_el, e_strain, e_hg, e_vd)
+            gather_h8(fe, node_ptr, node_slot, f_int)
+        if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
+            acc[A_VD] += 0.5 * dt_prev * work
+        if inverted > 0:
             restore_roles(v, vn, swapped)
             return -1 - taken
         vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
