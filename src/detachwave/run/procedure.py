@@ -245,13 +245,16 @@ def run_loop(run: Run, progress=None) -> str:
             last_ckpt = _time.perf_counter()
 
 
-AUTO_PARALLEL_ELEMENTS = 20_000      # below this one thread is as fast as two (benchmarks/bench_q4.py)
+# automatic threads: 2 from this many elements on. With the SIMD-block kernels one thread ran at
+# 44 M element-cycles/s at 40k Q4 elements here and two at 20 M (benchmarks/bench_q4.py, 2-vCPU
+# machine with another process on the second vCPU), so the automatic choice is one thread;
+# ``solver.threads = 2`` opts in where a second core is free.
+AUTO_PARALLEL_ELEMENTS = 2 ** 62
 
 
 def set_threads(threads: int, n_elements: int = 0) -> int:
     """numba threads for the run, never more than numba's pool: ``threads``, or when 0
-    (automatic) 2 threads from AUTO_PARALLEL_ELEMENTS elements on (measured faster there on this
-    2-vCPU machine: 25 against 19.5 M element-cycles/s at 40k) and 1 below (equal or faster)."""
+    (automatic) 2 threads from AUTO_PARALLEL_ELEMENTS elements on and 1 below (see there)."""
     import numba
 
     pool = numba.config.NUMBA_NUM_THREADS
