@@ -34,7 +34,7 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from detachwave.kernels.q4 import inv_cbrt, inv_cbrt_poly
+from detachwave.kernels.q4 import CBRT_RANGE, NB, RS, inv_cbrt, inv_cbrt_poly, n_blocks
 
 XI = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 ETA = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
@@ -43,10 +43,8 @@ HG = np.stack([ETA * ZETA, ZETA * XI, XI * ETA, XI * ETA * ZETA])      # (4, 8)
 # FMA contraction only (no reassociation), and no Python division-by-zero checks (error_model
 # "numpy"): the element loop vectorizes (SIMD across elements), and the serial and the parallel
 # assembly call the same compiled block, so their element forces are the same bits
+# the block size NB, the buffers' row stride RS, CBRT_RANGE and n_blocks are the Q4 kernels'
 _FM = {"contract"}
-NB = 128            # elements per block: the block's buffers stay in L2 until scattered
-RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
-CBRT_RANGE = 0.25   # |det F - 1| below which :func:`inv_cbrt_poly` is exact to round-off
 RUNS = 64           # the parallel pass's runs of consecutive blocks (one scratch allocation each)
 
 # rows of the packed element data (see :func:`pack`)
@@ -83,11 +81,6 @@ def prefetch(typingctx, arr, idx):
 
     return sig, codegen
 
-
-@njit(cache=True)
-def n_blocks(n_el):
-    """Blocks of :data:`NB` elements that hold ``n_el`` elements."""
-    return (n_el + NB - 1) // NB
 
 
 def pack(elements, B, hX, volume, k_hg, length):
