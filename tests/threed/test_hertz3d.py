@@ -17,7 +17,9 @@ def test_hertz_contact_radius():
                      "fine_zone_width": 0.0108},
         "loading": {"indentation_depth": 0.3e-3, "indentation_time": 2e-3, "hold_time": 2e-3,
                     "sliding_velocity": 0.0},
-        "output": {"frame_interval": 1e-5},
+        # the raw contact status: the gap tolerance (near-contact counts as contact, for the
+        # kymographs) inflates the area by ~13 % at this mesh and is not Hertz's contact
+        "output": {"frame_interval": 1e-5, "contact_tolerance": 0.0},
     })
     setup = build3d(cfg)
     sample = FrameSampler3D(setup)

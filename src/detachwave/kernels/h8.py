@@ -82,7 +82,6 @@ def prefetch(typingctx, arr, idx):
     return sig, codegen
 
 
-
 def pack(elements, B, hX, volume, k_hg, length):
     """The kernels' element layout: blocks of :data:`NB` elements, each block a structure of
     arrays, flattened (``geo[(c N_GEO + row) RS + k]`` for element c NB + k; flat 1D buffers with
