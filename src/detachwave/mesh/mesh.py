@@ -8,6 +8,12 @@ from typing import Mapping
 import numpy as np
 
 from detachwave.errors import UserInputError
+from detachwave.mesh.quality3d import hex_quality
+
+
+# the 6 faces of an H8 element (node order of :mod:`detachwave.kernels.h8`; outward normals by the
+# right-hand rule)
+HEX_FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
 
 
 def _frozen(a: np.ndarray, dtype) -> np.ndarray:
@@ -69,8 +75,7 @@ class Mesh:
     def quality(self) -> dict[str, float]:
         """Element quality: min corner Jacobian ratio (det J at the corners over the element's mean,
         1 for parallelograms, <= 0 inverted), max aspect ratio, min/max element size (m)."""
-        if self.elements.shape[1] != 4:
-            from detachwave.mesh.quality3d import hex_quality
+        if self.dim == 3:
             return hex_quality(self.nodes, self.elements)
         x = self.nodes[self.elements]                       # (ne, 4, 2)
         e_next = np.roll(x, -1, axis=1) - x                  # edge A -> A+1
