@@ -1,5 +1,6 @@
-"""The discrete 3D model: an H8 mesh + material + the per-element geometry the H8 kernels need,
-and the model's own stable time step (the integrator applies the safety factor).
+"""The discrete 3D model: an H8 mesh + material + the per-element geometry the H8 kernels need (the
+stable time step is :class:`~detachwave.model_base.StableStep`'s; the integrator applies the
+safety factor).
 
 Hourglass stiffness ``k_e = c mu V (B:B) / 3``: with it a slab of cubes with u independent of z
 (plane strain) carries exactly the hourglass energy of the Q4 model (``k = c mu A (B:B)``) per unit
@@ -13,43 +14,25 @@ import numpy as np
 
 from detachwave.kernels.h8 import ETA, HG, XI, ZETA
 from detachwave.material import NeoHookean
-from detachwave.mesh.mesh import Mesh
-from detachwave.model import StableStep, node_slots
+from detachwave.mesh.mesh import HEX_FACES, Mesh
+from detachwave.model_base import ElementModel, node_slots
 
 _GAUSS = np.array([-1.0, 1.0]) / np.sqrt(3.0)
-# the 6 faces (outward normals by the right-hand rule)
-FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+FACES = HEX_FACES          # the 6 faces (outward normals by the right-hand rule)
 
 
 @dataclass(frozen=True)
-class Model3D(StableStep):
-    """Arrays of an H8 model (SI units).
+class Model3D(ElementModel):
+    """An H8 model: the :class:`~detachwave.model_base.ElementModel` arrays (B (n_el, 3, 8) uniform
+    gradients (1/V) int dN_A/dX_J dV; length 1 / sqrt(2 B:B) (m), h / sqrt(3) for a cube of side h,
+    the thickness of a thin brick (see :func:`h8_geometry`); k_hg in N/m; mass in kg) and
 
-    Attributes
-    ----------
-    mesh : Mesh
-    material : NeoHookean
-    B : (n_el, 3, 8) uniform gradients (1/V) int dN_A/dX_J dV (1/m)
     volume : (n_el,) reference volumes (m^3)
     hX : (n_el, 4, 3) hourglass projections sum_A HG[c, A] X[A, J] (m)
-    k_hg : (n_el,) hourglass stiffness (N/m)
-    length : (n_el,) characteristic length 1 / sqrt(2 B:B) (m): h / sqrt(3) for a cube of side h,
-        the thickness of a thin brick (see :func:`h8_geometry`)
-    mass : (n_nodes,) lumped (row-sum) nodal mass (kg)
-    node_ptr, node_slot : CSR lists of each node's element slots (e * 8 + a)
     """
 
-    mesh: Mesh
-    material: NeoHookean
-    B: np.ndarray
     volume: np.ndarray
     hX: np.ndarray
-    k_hg: np.ndarray
-    length: np.ndarray
-    mass: np.ndarray
-    node_ptr: np.ndarray
-    node_slot: np.ndarray
-    hourglass_coefficient: float
 
     @property
     def area(self) -> np.ndarray:
@@ -118,4 +101,5 @@ def build_model_h8(mesh: Mesh, material: NeoHookean, hourglass_coefficient: floa
     k_hg = hourglass_coefficient * material.shear_modulus * volume * np.einsum("eja,eja->e", B, B) / 3.0
     mass = lumped_mass_h8(mesh.nodes, mesh.elements, material.density)
     ptr, slot = node_slots(mesh.elements, mesh.n_nodes)
-    return Model3D(mesh, material, B, volume, hX, k_hg, length, mass, ptr, slot, hourglass_coefficient)
+    return Model3D(mesh=mesh, material=material, B=B, k_hg=k_hg, length=length, mass=mass, node_ptr=ptr,
+                   node_slot=slot, hourglass_coefficient=hourglass_coefficient, volume=volume, hX=hX)

@@ -19,7 +19,7 @@ from the exact root of ``(2 - x^2)^2 = 4 sqrt(1 - x^2) sqrt(1 - k x^2)``, ``x = 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
@@ -44,11 +44,26 @@ class NeoHookean:
         mu and K (Pa) of the small-strain limit.
     density : float
         Reference mass density rho (kg/m^3).
+    speeds : WaveSpeeds
+        c_s, c_p, c_R (m/s), computed once with the material (c_R is a root solve); everything
+        downstream (the model's stable step, the kernels' c_p, the provenance) reads these.
     """
 
     shear_modulus: float
     bulk_modulus: float
     density: float
+    speeds: WaveSpeeds = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "speeds", wave_speeds(self.shear_modulus, self.bulk_modulus, self.density))
+
+    @classmethod
+    def from_config(cls, material) -> "NeoHookean":
+        """The material of a :class:`~detachwave.config.schema.Material` section (its E, rho and
+        the one compressibility input given)."""
+        m = material
+        return cls.from_inputs(m.youngs_modulus, m.density, poisson_ratio=m.poisson_ratio,
+                               bulk_to_shear_ratio=m.bulk_to_shear_ratio, d1=m.d1)
 
     @classmethod
     def from_inputs(cls, youngs_modulus: float, density: float, *, poisson_ratio: float | None = None,
@@ -101,7 +116,8 @@ class NeoHookean:
         return self.youngs_modulus / (1.0 - nu * nu)
 
     def wave_speeds(self) -> WaveSpeeds:
-        return wave_speeds(self.shear_modulus, self.bulk_modulus, self.density)
+        """c_s, c_p, c_R (m/s): :attr:`speeds`, computed once."""
+        return self.speeds
 
     # --- pointwise formulas (reference implementation, F of shape (3, 3)) ---
     def strain_energy(self, F: np.ndarray) -> float:
