@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from detachwave.errors import UserInputError
-from detachwave.video.readers import VideoMetadata
+from detachwave.video.reader_base import VideoMetadata
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "micron": 1e-6, "microns": 1e-6,
                 "micrometer": 1e-6, "nm": 1e-9}

@@ -31,7 +31,7 @@ import numpy as np
 
 from detachwave.video import packing
 from detachwave.video._phantom_lut import P10_BLACK_LEVEL, P10_WHITE_LEVEL
-from detachwave.video.readers import VideoFileError, VideoMetadata, VideoReader, register_reader
+from detachwave.video.reader_base import VideoFileError, VideoMetadata, VideoReader, register_reader
 
 HEADER = struct.Struct("<2sHHHiIiIIIIQ")           # 44 bytes
 BITMAP = struct.Struct("<IiiHHIIiiII")             # 40 bytes

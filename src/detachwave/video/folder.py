@@ -12,8 +12,8 @@ import numpy as np
 
 from detachwave.errors import UserInputError
 from detachwave.video.optional import import_optional
-from detachwave.video.readers import (MAX_FRAMES, VideoFileError, VideoMetadata, VideoReader,
-                                      check_frame_geometry, quiet, register_reader)
+from detachwave.video.reader_base import (MAX_FRAMES, VideoFileError, VideoMetadata, VideoReader,
+                                          check_frame_geometry, quiet, register_reader)
 
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff")
 

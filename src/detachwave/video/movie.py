@@ -12,8 +12,8 @@ from typing import Iterator
 import numpy as np
 
 from detachwave.video.optional import import_optional
-from detachwave.video.readers import (VideoFileError, VideoMetadata, VideoReader, check_frame_geometry,
-                                      check_range, register_reader)
+from detachwave.video.reader_base import (VideoFileError, VideoMetadata, VideoReader, check_frame_geometry,
+                                          check_range, register_reader)
 
 
 def _is_movie(head: bytes) -> bool:

@@ -12,8 +12,8 @@ import numpy as np
 
 from detachwave.video.calibration import LENGTH_UNITS, TIME_UNITS
 from detachwave.video.optional import import_optional
-from detachwave.video.readers import (VideoFileError, VideoMetadata, VideoReader, check_frame_geometry,
-                                      quiet, register_reader)
+from detachwave.video.reader_base import (VideoFileError, VideoMetadata, VideoReader, check_frame_geometry,
+                                          quiet, register_reader)
 
 TIFF_MAGIC = (b"II*\0", b"MM\0*", b"II+\0", b"MM\0+")
 
