@@ -122,11 +122,21 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] = (),
     """
     data = default_dict() if base is None else merge(default_dict(), base, "base config")
     if path is not None:
-        data = merge(data, read_toml(path), f"config file '{path}'")
+        data = merge(data, _paths_from(read_toml(path), Path(path).parent), f"config file '{path}'")
     for item in overrides:
         section, key, value = parse_override(item)
         data = merge(data, {section: {key: value}}, f"override '{item}'")
     return build(data, "config" if path is None else f"config file '{path}'")
+
+
+def _paths_from(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """A config file's relative file paths (geometry.mesh_file) taken from the file's folder."""
+    geometry = data.get("geometry")
+    if isinstance(geometry, Mapping) and isinstance(geometry.get("mesh_file"), str) and geometry["mesh_file"]:
+        mesh_file = Path(geometry["mesh_file"]).expanduser()
+        if not mesh_file.is_absolute():
+            data = {**data, "geometry": {**geometry, "mesh_file": str((folder / mesh_file).resolve())}}
+    return data
 
 
 def default_config() -> Config:

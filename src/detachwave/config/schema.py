@@ -12,7 +12,7 @@ class _Section(BaseModel):
 
 
 class Geometry(_Section):
-    kind: Literal["half_disk", "hemisphere", "half_disk_cap", "hemisphere_cap", "block"] = "half_disk"
+    kind: Literal["half_disk", "hemisphere", "half_disk_cap", "hemisphere_cap", "block", "mesh"] = "half_disk"
     radius: float = Field(0.020, gt=0)
     width: float = Field(0.024, gt=0)
     height: float = Field(0.009, gt=0)
@@ -21,10 +21,18 @@ class Geometry(_Section):
     element_size_far: float = Field(1e-3, gt=0)
     fine_zone_width: float = Field(0.024, ge=0)
     grading: float = Field(1.15, gt=1.0, le=2.0)
+    # kind = "mesh": a user's mesh read through meshio (mesh/importer.py, docs/own-sample.md)
+    mesh_file: str = ""                                    # path (relative: from the config file's folder)
+    mesh_units: Literal["m", "mm", "um"] = "m"             # unit of the file's coordinates
+    mesh_sets: dict[str, str] = Field(default_factory=dict)    # role -> the file's set name
 
     @property
     def dimension(self) -> int:
-        """2 for half_disk(_cap) and a block with depth 0, 3 for hemisphere(_cap) and a block with depth > 0."""
+        """2 for half_disk(_cap) and a block with depth 0, 3 for hemisphere(_cap) and a block with depth > 0;
+        for kind = "mesh" the dimension of the file's elements (it reads the file)."""
+        if self.kind == "mesh":
+            from detachwave.mesh.importer import file_dimension
+            return file_dimension(self.mesh_file)
         return 3 if self.kind in ("hemisphere", "hemisphere_cap") or (self.kind == "block" and self.depth > 0) else 2
 
     @property
@@ -37,6 +45,16 @@ class Geometry(_Section):
         if self.element_size_far < self.element_size_contact:
             raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
                              f"element_size_contact ({self.element_size_contact})")
+        if self.kind == "mesh":
+            from detachwave.mesh.importer import ROLES
+            if not self.mesh_file:
+                raise ValueError("geometry.kind = 'mesh' needs geometry.mesh_file, the path of a mesh file "
+                                 "(gmsh .msh, Abaqus .inp, VTK .vtu or any format meshio reads)")
+            unknown = [r for r in self.mesh_sets if r not in ROLES]
+            if unknown:
+                raise ValueError(f"mesh_sets has unknown roles {unknown}; allowed: {', '.join(ROLES)}, each "
+                                 "mapped to a set name of the mesh file, e.g. {contact = \"bottom\", anchor = \"top\"}")
+            return self
         if self.full_body:
             # the full half-disk / hemisphere: width and height are ignored (they size the caps and the block)
             if self.element_size_contact > self.radius / 8:
