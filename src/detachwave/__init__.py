@@ -9,7 +9,7 @@ The short path::
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from detachwave._version import __version__
 
 
 def __getattr__(name):  # lazy: keep `import detachwave` light (no numba compile at import)

@@ -38,8 +38,8 @@ def version() -> str:
     try:
         return metadata.version(PROG)
     except metadata.PackageNotFoundError:
-        import detachwave
-        return detachwave.__version__
+        from detachwave._version import __version__
+        return __version__
 
 
 def _print_version(value: bool) -> None:

@@ -283,12 +283,12 @@ def compression(dims: tuple[str, ...], sizes: dict[str, int]) -> dict:
 
 def history_line(action: str = "created") -> str:
     """``"<UTC ISO time> <action> by detachwave <version>: <command line>"``."""
-    import detachwave
+    from detachwave._version import __version__
     now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z")
     argv = list(sys.argv) or [""]
     head = Path(argv[0]).name if argv[0] not in ("", "-c", "-m") else f"python {argv[0]}".strip()
     command = " ".join([head, *argv[1:]])
-    return f"{now} {action} by detachwave {detachwave.__version__}: {command}"
+    return f"{now} {action} by detachwave {__version__}: {command}"
 
 
 def append_history(previous: str | None, action: str) -> str:
@@ -299,7 +299,7 @@ def append_history(previous: str | None, action: str) -> str:
 def global_attrs(attrs: dict, dim: int, *, title: str | None = None, action: str = "created") -> dict:
     """``attrs`` with the CF global attributes added (Conventions, title, history, source,
     references); values already in ``attrs`` are kept, except Conventions."""
-    import detachwave
+    from detachwave._version import __version__
     out = dict(attrs)
     out["Conventions"] = CONVENTIONS
     if title is None:
@@ -314,7 +314,7 @@ def global_attrs(attrs: dict, dim: int, *, title: str | None = None, action: str
     out.setdefault("title", title)
     out["history"] = append_history(out.get("history"), action)
     git = attrs.get("git_hash")
-    out.setdefault("source", f"detachwave {detachwave.__version__}" + (f" (git {git})" if git else "") +
+    out.setdefault("source", f"detachwave {__version__}" + (f" (git {git})" if git else "") +
                    (f", explicit dynamic finite elements, {attrs['element']}" if "element" in attrs else ""))
     out.setdefault("references", REFERENCES)
     return out

@@ -61,9 +61,9 @@ def _stamp(path: Path, command: str) -> bool:
     marker = path / MARKER
     if marker.exists():
         return False
-    import detachwave
+    from detachwave._version import __version__
     marker.write_text(json.dumps({"written_by": "detachwave", "command": command,
-                                  "version": detachwave.__version__,
+                                  "version": __version__,
                                   "created": datetime.now(timezone.utc).isoformat(timespec="seconds")})
                       + "\n")
     return True

@@ -5,7 +5,7 @@ import dataclasses
 
 import numpy as np
 
-import detachwave
+from detachwave._version import __version__
 from detachwave.analysis.classify import KINDS
 
 
@@ -30,7 +30,7 @@ def summarize(analysis) -> dict:
     """JSON-serialisable dict: fronts by kind, wave speeds, frequency, events, stick-slip, bias."""
     fronts = analysis.fronts
     return {
-        "detachwave_version": detachwave.__version__,
+        "detachwave_version": __version__,
         "window": [_num(t) for t in analysis.window],
         "sliding_velocity": _num(analysis.sliding_velocity),
         "wave_speeds": analysis.speeds.as_dict(),

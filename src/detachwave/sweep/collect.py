@@ -185,7 +185,7 @@ def collect(out_dir, write: bool = True) -> pd.DataFrame:
     import json
     from pathlib import Path
 
-    import detachwave
+    from detachwave._version import __version__
     from detachwave.errors import UserInputError
 
     out_dir = Path(out_dir)
@@ -200,7 +200,7 @@ def collect(out_dir, write: bool = True) -> pd.DataFrame:
     if write:
         table.to_csv(out_dir / "sweep.csv", index=False, float_format="%.10g")
         meta = store.read_json(out_dir / "sweep.json") or {}
-        attrs = {"sweep": json.dumps(meta), "detachwave_version": detachwave.__version__}
+        attrs = {"sweep": json.dumps(meta), "detachwave_version": __version__}
         to_dataset(table, attrs).to_netcdf(out_dir / "sweep.nc", engine="h5netcdf")
         all_fronts(out_dir, plan["point"]).to_csv(out_dir / "fronts.csv", index=False,
                                                   float_format="%.10g")

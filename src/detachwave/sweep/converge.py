@@ -554,7 +554,7 @@ def _jsonable(value):
 def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir: Path,
                  command: str = "") -> dict[str, Convergence]:
     """converge.csv, converge_order.csv, converge.md and converge.json."""
-    import detachwave
+    from detachwave._version import __version__
 
     conv = convergence_of(results)
     level_table(study, results).to_csv(out_dir / "converge.csv", index=False, float_format="%.10g")
@@ -567,7 +567,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
     text = [f"# Convergence study: {study.source}", "",
             f"{len(results)} levels, refinement ratio {study.ratio:g}; quantities over the common "
             f"window from the start of sliding ({_fmt(t0, '.3f', 1e3)} ms) to "
-            f"{_fmt(t_end, '.3f', 1e3)} ms; detachwave {detachwave.__version__}, commit {commit}.",
+            f"{_fmt(t_end, '.3f', 1e3)} ms; detachwave {__version__}, commit {commit}.",
             ""]
     if command:
         text += [f"Command: `{command}`", ""]
@@ -586,7 +586,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
         text += ["Notes:", ""] + [f"- {n}" for n in notes] + [""]
     (out_dir / "converge.md").write_text("\n".join(text))
     summary = {
-        "detachwave_version": detachwave.__version__, "git_commit": commit, "command": command,
+        "detachwave_version": __version__, "git_commit": commit, "command": command,
         "config": study.source, "ratio": study.ratio, "levels": len(results),
         "window": {"start_s": t0, "end_s": t_end},
         "units": {name: unit for name, (unit, _) in QUANTITIES.items()},
@@ -610,8 +610,7 @@ def kymograph_figure(results: list[LevelResult], t_end: float, out_dir: Path,
     :func:`~detachwave.plot.figures.plot_kymograph`; a dashed line marks the common window's end
     when a level blew up."""
     from detachwave.plot.figures import plot_kymograph
-    from detachwave.plot.save import save_figure
-    import matplotlib.pyplot as plt
+    from detachwave.plot.save import new_figure, save_figure
 
     shown = [r for r in results if r.ds is not None and "contact" in r.ds]
     if not shown:
@@ -620,8 +619,8 @@ def kymograph_figure(results: list[LevelResult], t_end: float, out_dir: Path,
     t1 = max(float(r.ds["time"].values[-1]) for r in shown)
     x0, x1 = _contact_extent(shown, t0)
     cut = math.isfinite(t_end) and any(r.state["status"] == "blew up" for r in shown)
-    fig, axes = plt.subplots(1, len(shown), figsize=(3.2 * len(shown) + 1.2, 5.4), sharex=True,
-                             sharey=True, layout="constrained", squeeze=False)
+    fig = new_figure((3.2 * len(shown) + 1.2, 5.4))
+    axes = fig.subplots(1, len(shown), sharex=True, sharey=True, squeeze=False)
     axes = axes[0]
     for n, (ax, r) in enumerate(zip(axes, shown)):
         plot_kymograph(r.ds, r.analysis, ax=ax, colorbar=False)

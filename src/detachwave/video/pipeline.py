@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from detachwave import __version__
+from detachwave._version import __version__
 from detachwave.errors import UserInputError
 from detachwave.video import contact_map as cm
 from detachwave.video import following as fo
