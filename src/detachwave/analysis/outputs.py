@@ -50,9 +50,7 @@ def write_outputs(analysis, ds: xr.Dataset, out_dir, *, overwrite: bool = False,
     Returns the paths written. Raises :class:`UserInputError` if any of them exists and
     ``overwrite`` is False, or for an unknown ``figure_format``.
     """
-    import matplotlib.pyplot as plt
-
-    from detachwave.plot.save import figure_path, save_figure
+    from detachwave.plot.save import figure_path, new_figure, save_figure
 
     out = Path(out_dir)
     jobs = _figure_jobs(analysis, ds)
@@ -68,10 +66,7 @@ def write_outputs(analysis, ds: xr.Dataset, out_dir, *, overwrite: bool = False,
     analysis.fronts.to_csv(paths[0], index=False, float_format="%.10g")
     paths[1].write_text(json.dumps(analysis.summary(), indent=2, allow_nan=False) + "\n")
     for name, draw in jobs.items():
-        fig = plt.figure(figsize=FIGURE_SIZES.get(name, (7.0, 5.0)), layout="constrained")
-        try:
-            draw(fig)
-            save_figure(fig, out / name, figure_format, close=False)
-        finally:
-            plt.close(fig)
+        fig = new_figure(FIGURE_SIZES.get(name, (7.0, 5.0)))
+        draw(fig)
+        save_figure(fig, out / name, figure_format)
     return paths

@@ -18,16 +18,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import matplotlib
+import numpy as np
+import xarray as xr
 
-matplotlib.use("Agg")  # noqa: E402  (batch figures; never plt.show())
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
-
-from detachwave.analysis.kymograph import substrate_direction  # noqa: E402
-from detachwave.config.load import tomllib  # noqa: E402
-from detachwave.plot.pressure import contact_pressure, hertz_line_contact  # noqa: E402
+from detachwave.analysis.kymograph import substrate_direction
+from detachwave.config.load import tomllib
+from detachwave.plot.pressure import contact_pressure, hertz_line_contact
+from detachwave.plot.save import new_figure
 
 KIND_COLOURS = {"stick": "tab:blue", "forward": "tab:red", "rebound": "tab:green"}
 STATUS_COLOURS = {0: ("open", "0.6"), 1: ("stick", "tab:blue"), 2: ("slip", "tab:red")}
@@ -44,7 +41,7 @@ FIGSIZE = (6.4, 4.8)
 
 def _axes(ax, size=FIGSIZE):
     if ax is None:
-        _, ax = plt.subplots(figsize=size, layout="constrained")
+        ax = new_figure(size).subplots()
     return ax
 
 

@@ -8,15 +8,11 @@ collected sweep (:func:`detachwave.sweep.collect.collect`), never from hard-code
 """
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")  # noqa: E402  (batch figures)
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from detachwave.plot.save import check_format, save_figure  # noqa: E402
-from detachwave.sweep.study import SliceFits  # noqa: E402
+from detachwave.plot.save import check_format, new_figure, save_figure
+from detachwave.sweep.study import SliceFits
 
 AXIS_LABELS = {"material.youngs_modulus": ("Young's modulus $E$ (MPa)", 1e-6),
                "material.density": (r"density $\rho$ (kg/m$^3$)", 1.0)}
@@ -28,7 +24,7 @@ MAX_THUMBNAILS = 24
 
 def _axes(ax, size=(6.0, 4.5)):
     if ax is None:
-        _, ax = plt.subplots(figsize=size, layout="constrained")
+        ax = new_figure(size).subplots()
     return ax
 
 
@@ -98,7 +94,8 @@ def plot_kymograph_thumbnail(folder, title: str, status: str, ax=None):
     ax.set_title(title, fontsize=7)
     png, nc = folder / "kymograph.png", folder / "result.nc"
     if status == "done" and png.exists():
-        ax.imshow(plt.imread(png))
+        from matplotlib.image import imread
+        ax.imshow(imread(png))
         ax.axis("off")
     elif status == "done" and nc.exists():
         import xarray as xr
@@ -117,8 +114,8 @@ def thumbnails_figure(table: pd.DataFrame, out_dir, max_points: int = MAX_THUMBN
     rows = table.head(max_points)
     ncol = min(4, max(1, len(rows)))
     nrow = int(np.ceil(len(rows) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False,
-                             layout="constrained")
+    fig = new_figure((3.2 * ncol, 2.6 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax in axes.flat[len(rows):]:
         ax.axis("off")
     for ax, row in zip(axes.flat, rows.itertuples()):
@@ -167,7 +164,6 @@ def _save(fig, stem, fmt: str = "png") -> tuple[str, str]:
         shown = save_figure(fig, stem, "png", dpi=110, close=False)
         suffix = f" (vector copy: {path.name})"
         path = shown
-    plt.close(fig)
     return path.name, suffix
 
 
@@ -186,7 +182,8 @@ def _figures(table, fronts, fits, folder, fmt: str = "png") -> list[tuple[str, s
         result = best_slice(fits, x)
         if result is None:
             continue
-        fig, ax = plt.subplots(figsize=(6.0, 4.5), layout="constrained")
+        fig = new_figure((6.0, 4.5))
+        ax = fig.subplots()
         if what == "speed":
             plot_speed_scaling(table, fronts, result, ax=ax)
         else:

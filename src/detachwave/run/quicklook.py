@@ -6,13 +6,10 @@ from pathlib import Path
 
 def kymograph_png(ds, path: Path, figure_format: str = "png") -> Path:
     """contact(time, x) as an image into ``path`` (its suffix replaced by ``figure_format``)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from detachwave.plot.save import new_figure, save_figure
 
-    from detachwave.plot.save import save_figure
-
-    fig, ax = plt.subplots(figsize=(6, 7), layout="constrained")
+    fig = new_figure((6, 7))
+    ax = fig.subplots()
     ax.pcolormesh(ds.x * 1e3, ds.time * 1e3, ds.contact, shading="auto", cmap="gray", vmin=0, vmax=1)
     ax.set_xlabel("position $x$ (mm)")
     ax.set_ylabel("time $t$ (ms)")

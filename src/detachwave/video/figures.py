@@ -6,9 +6,11 @@ import numpy as np
 
 def plot_kymograph(ds, ax=None, fronts=None):
     """Kymograph ``contact(time, x)`` as an image, time (ms) up, x (mm) across; fronts (a
-    fronts.csv table, optional) drawn as straight lines from start to end. Returns the Axes."""
-    import matplotlib.pyplot as plt
-    ax = ax or plt.gca()
+    fronts.csv table, optional) drawn as straight lines from start to end. Returns the Axes (of a
+    new figure, :func:`detachwave.plot.save.new_figure`, when ``ax`` is None)."""
+    if ax is None:
+        from detachwave.plot.save import new_figure
+        ax = new_figure((5.0, 4.5)).subplots()
     t, x = ds["time"].values * 1e3, ds["x"].values * 1e3
     ax.pcolormesh(x, t, ds["contact"].transpose("time", "x").values, shading="nearest",
                   cmap="gray", vmin=0, vmax=1, rasterized=True)
@@ -26,10 +28,8 @@ def plot_kymograph(ds, ax=None, fronts=None):
 def save_kymograph_figure(path, kymograph, kymograph_lab, fronts=None, figure_format: str = "png"):
     """kymograph.png (or .pdf, .svg: ``figure_format``; the suffix of ``path`` is replaced): the
     lab-frame and the sample-frame kymographs side by side. Returns the path written."""
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    from detachwave.plot.save import new_figure
+    fig = new_figure((10, 4.5))
     a, b = fig.subplots(1, 2)
     plot_kymograph(kymograph_lab, a)
     plot_kymograph(kymograph, b, fronts)
