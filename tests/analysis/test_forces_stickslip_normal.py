@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import CAMERA_DT
+from analysis_helpers import CAMERA_DT
 from detachwave.analysis import analyze
 from detachwave.analysis.normal_force import force_bias
 from detachwave.analysis.stickslip import slip_fraction

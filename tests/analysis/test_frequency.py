@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import CAMERA_DT, CAMERA_DX, SPEEDS
+from analysis_helpers import CAMERA_DT, CAMERA_DX, SPEEDS
 from detachwave.analysis import analyze, synthetic as syn
 from detachwave.analysis.frequency import detachment_events, mean_frequency, spectral_peak
 

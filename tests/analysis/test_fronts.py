@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import CAMERA_DT, CAMERA_DX, SPEEDS, fronts_of, match, truth_speeds
+from analysis_helpers import CAMERA_DT, CAMERA_DX, SPEEDS, fronts_of, match, truth_speeds
 from detachwave.analysis import analyze, synthetic as syn
 from detachwave.analysis.fronts import FRONT_COLUMNS, fit_front, split_at_kinks
 from detachwave.analysis.tracking import Trajectory

@@ -3,7 +3,7 @@ NaN frames, uneven frame times, missing material attributes."""
 import numpy as np
 import pytest
 
-from conftest import CAMERA_DT, CAMERA_DX, SPEEDS, fronts_of, match, truth_speeds
+from analysis_helpers import CAMERA_DT, CAMERA_DX, SPEEDS, fronts_of, match, truth_speeds
 from detachwave.analysis import analyze, synthetic as syn
 from detachwave.analysis.fronts import FRONT_COLUMNS
 from detachwave.errors import UserInputError

@@ -4,12 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from detachwave.integrate.explicit import ContactSpec
-from detachwave.integrate.explicit3d import Explicit3D
+from detachwave.integrate.explicit import ContactSpec, Explicit
 from detachwave.material import NeoHookean
 from detachwave.mesh.generate3d import block3d
 
-from conftest import model_of
+from threed_helpers import model_of
 
 G = 1000.0                # m/s^2, a strong "gravity" so that the test is short
 MU_S, MU_K = 0.6, 0.4
@@ -26,7 +25,7 @@ def _block_on_plane(material, penalty=0.0, **spec):
     model = model_of(mesh, material)
     contact = ContactSpec(mesh.boundary("bottom"), MU_S, MU_K, penalty_stiffness=penalty,
                           tributary=np.full(mesh.boundary("bottom").size, 1e-6), **spec)
-    ig = Explicit3D(model, 0.5 * model.stable_time_step(0.06), contact=contact)
+    ig = Explicit(model, 0.5 * model.stable_time_step(0.06), contact=contact)
     ig.f_ext[:, 2] = -G * model.mass
     return mesh, model, ig
 

@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 
 from detachwave.integrate.explicit import Explicit, Prescribed
-from detachwave.integrate.explicit3d import Explicit3D
 from detachwave.mesh.generate import block
 from detachwave.mesh.generate3d import block3d
 from detachwave.model import build_model
 
-from conftest import distorted_block, model_of
+from threed_helpers import distorted_block, model_of
 
 
 def _arrival(ig, station_nodes, dof, t_end):
@@ -43,7 +42,7 @@ def _pulse_speed(material, dof, n=200, cross=1, h=1e-3, constrain_all=True):
         fixed = Prescribed.of(mesh.boundary("front"), 1, 0.0) + Prescribed.of(mesh.boundary("back"), 1, 0.0) + \
             Prescribed.of(mesh.boundary("bottom"), 2, 0.0) + Prescribed.of(mesh.boundary("top"), 2, 0.0)
     drive = Prescribed.of(np.flatnonzero(X[:, 0] < 1e-12), dof, 1e-6, kind=1, t0=0.0, t1=width)
-    ig = Explicit3D(model, 0.5 * model.stable_time_step(), fixed + drive, bulk_viscosity=(0.0, 0.0))
+    ig = Explicit(model, 0.5 * model.stable_time_step(), fixed + drive, bulk_viscosity=(0.0, 0.0))
     x1, x2 = 50 * h, 170 * h
     stations = [np.flatnonzero(np.isclose(X[:, 0], x)) for x in (x1, x2)]
     t = _arrival(ig, stations, dof, width / 2 + (x2 + 5 * h) / speed)
@@ -66,7 +65,7 @@ def test_energy_drift_free_block(material):
     """No damping, no constraints: ETOTAL stays flat over 10^4 steps (< 0.1 % of the energy)."""
     mesh = block3d(4e-3, 3e-3, 3e-3, 1e-3)
     model = model_of(mesh, material)
-    ig = Explicit3D(model, 0.9 * model.stable_time_step(), bulk_viscosity=(0.0, 0.0))
+    ig = Explicit(model, 0.9 * model.stable_time_step(), bulk_viscosity=(0.0, 0.0))
     X = mesh.nodes - mesh.nodes.mean(axis=0)
     rng = np.random.default_rng(3)
     ig.v[:] = 0.05 * np.sin(X @ rng.normal(size=(3, 3)) * 600.0)
@@ -87,8 +86,8 @@ def _viscous_free_block(material, serial=True, safety=0.9):
     mesh = distorted_block(4, 3, 3, amount=0.2)
     model = model_of(mesh, material)
     beta = 0.2 * model.length.min() / model.dilatational_speed
-    ig = Explicit3D(model, safety * model.stable_time_step(0.06, beta), bulk_viscosity=(0.06, 1.2),
-                    stiffness_damping=beta, serial=serial)
+    ig = Explicit(model, safety * model.stable_time_step(0.06, beta), bulk_viscosity=(0.06, 1.2),
+                    stiffness_damping_time=beta, serial=serial)
     X = mesh.nodes - mesh.nodes.mean(axis=0)
     rng = np.random.default_rng(3)
     ig.v[:] = 0.5 * np.sin(X @ rng.normal(size=(3, 3)) * 600.0)
@@ -147,7 +146,7 @@ def test_plane_strain_slab_reproduces_q4_forces(material):
     k = np.array([np.argmin(np.sum((X2 - p[:2]) ** 2, axis=1)) for p in slab.nodes])   # 3D node -> 2D node
     igs = []
     for model, u, v in ((q4, u2, v2), (hx, np.column_stack([u2[k], 0 * k]), np.column_stack([v2[k], 0 * k]))):
-        ig = (Explicit3D if model is hx else Explicit)(model, 1e-9, bulk_viscosity=(0.0, 0.0), stiffness_damping=1e-6)
+        ig = Explicit(model, 1e-9, bulk_viscosity=(0.0, 0.0), stiffness_damping_time=1e-6)
         ig.u[:], ig.v[:], ig.vn[:] = u, v, v
         ig.advance_to(np.inf, max_steps=1)
         igs.append(ig)

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import detachwave as dw
-from detachwave.run.fields import cauchy_stress, cauchy_stress_h8
+from detachwave.run.fields import cauchy_stress, cauchy_stress as cauchy_stress_h8
 from detachwave.run.procedure import build
-from detachwave.run.setup3d import demo_base_3d
+from detachwave.run.demo import demo_base_3d
 
-from conftest import distorted_block, model_of, rotation
+from threed_helpers import distorted_block, model_of, rotation
 
 
 def closed_form(material, F):

@@ -6,10 +6,10 @@ import numba
 import numpy as np
 import pytest
 
-from detachwave.kernels import h8
+from detachwave.kernels import blocks, elements, h8
 from detachwave.mesh.generate3d import block3d
 
-from conftest import distorted_block, model_of, rotation
+from threed_helpers import distorted_block, model_of, rotation
 
 B1, B2 = 0.06, 1.2
 
@@ -22,18 +22,18 @@ def compiled(model, u, v=None, beta=0.0, b=(B1, B2), serial=True, vis=None, dt=1
     v = np.zeros_like(u) if v is None else v
     J, es, eh, ev = np.ones(ne), np.zeros(ne), np.zeros(ne), np.zeros(ne)
     conn, geo = h8.pack(mesh.elements, model.B, model.hX, model.volume, model.k_hg, model.length)
-    state = h8.vis_state(ne) if vis is None else h8.vis_from_rows(vis)
+    state = elements.vis_state(ne, 3) if vis is None else elements.vis_from_rows(vis)
     args = (u, v, conn, geo, mat.shear_modulus, mat.bulk_modulus, mat.density, model.dilatational_speed,
             b[0], b[1], beta, dt, True)
     f = np.zeros_like(u)
     if serial:
-        work, inverted = h8.element_forces_scatter(*args, f, state, J, es, eh, ev)
+        work, inverted = elements.element_forces_scatter(*args, f, state, J, es, eh, ev, *elements.no_prony(), dt)
     else:
         fe = np.zeros((ne, 24))
-        work, inverted = h8.element_forces(*args, fe, state, J, es, eh, ev)
-        h8.gather_h8(fe, model.node_ptr, model.node_slot, f)
+        work, inverted = elements.element_forces(*args, fe, state, J, es, eh, ev, *elements.no_prony(), dt)
+        elements.gather(fe, model.node_ptr, model.node_slot, f)
     assert inverted == int(np.sum(~(J > 0)))
-    return f, dict(J=J, strain=es, hourglass=eh, viscous=ev / dt), work, h8.vis_rows(state, ne)
+    return f, dict(J=J, strain=es, hourglass=eh, viscous=ev / dt), work, elements.vis_rows(state, ne, 3)
 
 
 def _forces(model, u, v=None, beta=0.0, b=(B1, B2), serial=True):
@@ -77,7 +77,7 @@ def test_serial_and_parallel_assembly_are_bit_identical(two_blocks, threads):
     u = 1e-4 * rng.standard_normal((two_blocks.mesh.n_nodes, 3))
     v = 0.1 * rng.standard_normal(u.shape)
     prev = 1e-3 * rng.standard_normal((two_blocks.mesh.n_elements, h8.N_VIS))
-    assert two_blocks.mesh.n_elements > 1.5 * h8.NB
+    assert two_blocks.mesh.n_elements > 1.5 * blocks.NB
     before = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
@@ -154,9 +154,9 @@ def test_elements_outside_the_cube_root_range_and_inverted_ones_follow_the_twin(
     u[invert[0]] = 2.5 * (X[invert[6]] - X[invert[0]])            # node 0 pushed past node 6: J < 0
     f, r, work, vis = compiled(m, u, v, beta=2e-6)
     J = r["J"]
-    assert conn.shape[0] < h8.NB                                   # all in one block
-    assert np.any((J > 0) & (np.abs(J - 1) >= h8.CBRT_RANGE)) and np.any(J <= 0)
-    assert np.sum(np.abs(J - 1) < h8.CBRT_RANGE) > 10              # and ordinary ones
+    assert conn.shape[0] < blocks.NB                                   # all in one block
+    assert np.any((J > 0) & (np.abs(J - 1) >= blocks.CBRT_RANGE)) and np.any(J <= 0)
+    assert np.sum(np.abs(J - 1) < blocks.CBRT_RANGE) > 10              # and ordinary ones
     # the twin without the inverted element (whose forces the kernel sets to zero)
     ok = J > 0
     sub = m.mesh.elements[ok]

@@ -4,7 +4,7 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import real_cine
+from video_helpers import real_cine
 from detachwave.errors import UserInputError
 from detachwave.video._phantom_lut import PHANTOM_LIN_LUT_10_TO_12 as LUT
 from detachwave.video.cine import CineReader

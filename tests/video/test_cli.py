@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import camera, frames_for, history, real_cine
+from video_helpers import camera, frames_for, history, real_cine
 from detachwave.cli import main
 from detachwave.video import synthetic as sy
 from detachwave.video.cine_writer import write_cine

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from conftest import PIXEL, camera, history
+from video_helpers import PIXEL, camera, history
 from detachwave.video import synthetic as sy
 from detachwave.video.pipeline import process_video
 from detachwave.video.readers import open_video
