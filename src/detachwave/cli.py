@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "detachwave.video.commands",      # video, hertz
     "detachwave.sweep.commands",      # sweep, report
     "detachwave.sweep.converge",      # converge
+    "detachwave.sound.commands",      # sound
 )
 
 _DEBUG = False
@@ -65,13 +66,7 @@ def _register_all() -> None:
     if _REGISTERED:           # main() may be called many times in one process (the tests)
         return
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as err:
-            if err.name == name:      # the area has no commands yet
-                continue
-            raise
-        module.register(app)
+        importlib.import_module(name).register(app)
     _REGISTERED = True
 
 

@@ -696,34 +696,28 @@ def print_dry_run(study: Study) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    try:
-        from detachwave.run.estimate import available_memory, estimate, format_bytes, format_seconds
-    except ImportError:          # no estimator: the levels only
-        estimate = None
+    from detachwave.run.estimate import available_memory, estimate, format_bytes, format_seconds
+
     table = Table(title=f"convergence study of '{study.source}': {len(study.points)} levels, "
                         f"ratio {study.ratio:g}")
-    head = ["level", "h (mm)", "far (mm)"]
-    if estimate is not None:
-        head += ["elements", "dt (ns)", "steps", "memory", "wall"]
+    head = ["level", "h (mm)", "far (mm)", "elements", "dt (ns)", "steps", "memory", "wall"]
     for col in head:
         table.add_column(col, justify="right")
     total, fits = 0.0, True
     for k, p in enumerate(study.points):
         g = p.config.geometry
-        row = [str(k), f"{g.element_size_contact * 1e3:g}", f"{g.element_size_far * 1e3:g}"]
-        if estimate is not None:
-            e = estimate(p.config)
-            total += e.wall_time
-            fits &= e.memory_bytes <= available_memory()
-            row += [f"{e.n_elements:,}", f"{e.time_step * 1e9:.3g}", f"{e.n_steps:,}",
-                    format_bytes(e.memory_bytes), format_seconds(e.wall_time)]
+        e = estimate(p.config)
+        total += e.wall_time
+        fits &= e.memory_bytes <= available_memory()
+        row = [str(k), f"{g.element_size_contact * 1e3:g}", f"{g.element_size_far * 1e3:g}",
+               f"{e.n_elements:,}", f"{e.time_step * 1e9:.3g}", f"{e.n_steps:,}",
+               format_bytes(e.memory_bytes), format_seconds(e.wall_time)]
         table.add_row(*row)
     console = Console()
     console.print(table)
-    if estimate is not None:
-        console.print(f"h: element size at the contact, far: element_size_far; estimated wall "
-                      f"time of the study: {format_seconds(total)} on one core"
-                      + ("" if fits else "; [red]some levels would not fit in this machine's memory[/]"))
+    console.print(f"h: element size at the contact, far: element_size_far; estimated wall "
+                  f"time of the study: {format_seconds(total)} on one core"
+                  + ("" if fits else "; [red]some levels would not fit in this machine's memory[/]"))
     for note in study.notes:
         console.print(f"note: {note}")
 

@@ -37,11 +37,9 @@ def _simulate(config, folder: Path) -> None:
 def _analyze(folder: Path, figure_format: str = "png") -> str | None:
     """fronts.csv, summary.json and the figures; returns the error text if the analysis fails
     (the simulation result is kept and the point still counts as done)."""
-    try:
-        from detachwave.analysis import analyze, write_outputs
-        from detachwave.run.recorder import open_result
-    except ImportError as err:
-        return f"analysis unavailable: {err}"
+    from detachwave.analysis import analyze, write_outputs
+    from detachwave.run.recorder import open_result
+
     try:
         with open_result(folder / "result.nc") as ds:
             write_outputs(analyze(ds), ds, folder, overwrite=True, figure_format=figure_format)

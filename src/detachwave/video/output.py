@@ -23,11 +23,8 @@ def prepare_out_dir(out_dir, overwrite: bool) -> Path:
 
 def find_fronts(kymograph):
     """``(analysis, fronts table)`` from :func:`detachwave.analysis.analyze` on the sample-frame
-    kymograph; ``(None, empty table)`` when the analysis module is not installed."""
-    try:
-        from detachwave.analysis import analyze
-    except ImportError:
-        return None, pd.DataFrame(columns=list(FRONT_COLUMNS))
+    kymograph."""
+    from detachwave.analysis import analyze
     analysis = analyze(kymograph)
     return analysis, analysis.fronts
 
@@ -46,11 +43,8 @@ def write_run(result, out: Path, analysis=None, fronts: pd.DataFrame | None = No
     ``figure_format``: png, pdf or svg); returns the summary."""
     from detachwave.video.figures import save_kymograph_figure
     if analysis is not None:
-        try:
-            from detachwave.analysis import write_outputs
-            write_outputs(analysis, result.kymograph, out, overwrite=True, figure_format=figure_format)
-        except ImportError:
-            pass
+        from detachwave.analysis import write_outputs
+        write_outputs(analysis, result.kymograph, out, overwrite=True, figure_format=figure_format)
     from detachwave.contract import write_kymograph       # the results contract's CF attributes
     write_kymograph(result.kymograph, out / "kymograph.nc", title="detachwave kymograph of a TIR video (sample frame)")
     write_kymograph(result.kymograph_lab, out / "kymograph_lab.nc", title="detachwave kymograph of a TIR video (lab frame)")
