@@ -68,7 +68,8 @@ HEX_FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2
 _FLIP = {2: np.array([0, 3, 2, 1]), 3: np.array([0, 3, 2, 1, 4, 7, 6, 5])}
 
 RECOMBINE_2D = ("In gmsh make quadrilaterals with gmsh.option.setNumber('Mesh.RecombineAll', 1) and "
-                "gmsh.option.setNumber('Mesh.Algorithm', 8) (frontal-Delaunay for quads), and, where triangles "
+                "gmsh.option.setNumber('Mesh.Algorithm', 8) (frontal-Delaunay for quads; 6, frontal-Delaunay, "
+                "often recombines into better quads), and, where triangles "
                 "remain, gmsh.option.setNumber('Mesh.SubdivisionAlgorithm', 1) (all quads; it halves the element "
                 "size), with gmsh.option.setNumber('Mesh.ElementOrder', 1) (linear elements)")
 RECOMBINE_3D = ("In gmsh make hexahedra from a recombined quad mesh: transfinite volumes "
@@ -90,7 +91,8 @@ class ImportReport:
     reoriented: int                 # elements renumbered (clockwise quads, left-handed hexes)
     orphans_dropped: int            # nodes in no element, dropped
     shift: float                    # m, added to y (2D) / z (3D) so the lowest contact node is on the substrate
-    contact_element_size: float     # m, median edge length of the contact surface
+    contact_element_size: float     # m, shortest edge of the contact surface (what geometry.element_size_contact should be)
+    contact_element_size_median: float   # m, median edge length of the contact surface
     min_scaled_jacobian: float      # 1 (mesh/quality.py)
     max_aspect_ratio: float         # 1
     sets: dict = field(default_factory=dict)     # role -> (the file's name, number of nodes)
@@ -101,7 +103,7 @@ class ImportReport:
         return (f"{self.source}: {self.n_elements} {'Q4' if self.dim == 2 else 'H8'} elements, {self.n_nodes} nodes "
                 f"({self.units}); {self.reoriented} elements renumbered, {self.orphans_dropped} orphan nodes dropped; "
                 f"moved by {self.shift:.6g} m along {'y' if self.dim == 2 else 'z'} onto the substrate; contact "
-                f"element size {self.contact_element_size:.4g} m; min scaled Jacobian {self.min_scaled_jacobian:.3f}, "
+                f"element size {self.contact_element_size:.4g} m (median {self.contact_element_size_median:.4g} m); min scaled Jacobian {self.min_scaled_jacobian:.3f}, "
                 f"max aspect ratio {self.max_aspect_ratio:.2f}; sets: {sets}")
 
 
@@ -197,11 +199,13 @@ def from_geometry(geometry, mesh=None) -> ImportedMesh:
         imported = from_meshio(mesh, units=geometry.mesh_units, sets=sets)
     else:
         imported = read_mesh(geometry.mesh_file, units=geometry.mesh_units, sets=sets)
-    h = imported.report.contact_element_size
-    if not 0.5 <= geometry.element_size_contact / h <= 2.0:
-        warnings.warn(f"geometry.element_size_contact = {geometry.element_size_contact:.4g} m but the contact elements of "
-                      f"{imported.report.source} are {h:.4g} m (median edge); the penalty stiffness and the contact "
-                      "tolerance use geometry.element_size_contact: set it to the mesh's size", stacklevel=2)
+    r = imported.report
+    h = geometry.element_size_contact
+    if not 0.5 * r.contact_element_size <= h <= 2.0 * r.contact_element_size_median:
+        warnings.warn(f"geometry.element_size_contact = {h:.4g} m but the contact edges of {r.source} are "
+                      f"{r.contact_element_size:.4g} m (shortest) to {r.contact_element_size_median:.4g} m (median); "
+                      "the penalty stiffness and the contact tolerance use geometry.element_size_contact: set it to "
+                      "the mesh's shortest contact edge", stacklevel=2)
     return imported
 
 
@@ -232,7 +236,7 @@ def _orient(nodes: np.ndarray, elements: np.ndarray, dim: int, source: str, unit
               "corner with a Jacobian <= 0, after renumbering the elements numbered "
               f"{'clockwise' if dim == 2 else 'left-handed'}): element {_element_list(bad, centres, units, scale)} "
               f"(counted from 1 among the file's {kind}). Remesh that region (in gmsh: smaller elements there, "
-              "Mesh.Smoothing = 10, or Mesh.Algorithm = 8 with Mesh.RecombinationAlgorithm = 1)")
+              "Mesh.Smoothing = 10, Mesh.Algorithm = 6 or 8 with Mesh.RecombinationAlgorithm = 1)")
     return elements, int(flip.sum())
 
 
@@ -513,7 +517,7 @@ def from_meshio(m, units: str = "m", sets: Mapping[str, str] | None = None,
         edge = np.linalg.norm(xc[faces] - xc[np.roll(faces, -1, axis=1)], axis=2).ravel()
     report = ImportReport(source=source, dim=dim, n_nodes=mesh.n_nodes, n_elements=mesh.n_elements, units=units,
                           reoriented=reoriented, orphans_dropped=int(used.size - used.sum()), shift=shift,
-                          contact_element_size=float(np.median(edge)),
+                          contact_element_size=float(edge.min()), contact_element_size_median=float(np.median(edge)),
                           min_scaled_jacobian=q["min_scaled_jacobian"], max_aspect_ratio=q["max_aspect_ratio"],
                           sets=report_sets)
     return ImportedMesh(mesh=mesh, contact=contact, contact_faces=faces, anchor=anchor, tracked=tracked,
