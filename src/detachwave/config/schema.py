@@ -1,5 +1,9 @@
 """Typed, frozen configuration. Built once at the edge by :mod:`detachwave.config.load`; nothing
-below this package reads a parameter by string."""
+below this package reads a parameter by string.
+
+The defaults a run starts from are those of ``defaults.toml`` (the file users read, with units);
+the field defaults here are the same values, for ``Config()`` and sections built in code, and
+tests/test_config_defaults.py fails on any key where the two differ: change both together."""
 from __future__ import annotations
 
 from typing import Literal, Optional
