@@ -1,0 +1,266 @@
+"""Cost of the Mooney-Rivlin and Yeoh stress against the Neo-Hookean one, and their share of an
+element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`.
+
+Stress alone: a tight, vectorizable loop over N points (structure of arrays, as the element
+kernels' blocks) that forms J, J^(-1/3) (the kernels' branch-free ``inv_cbrt_poly``) and
+b = F F^T from F, calls the stress and stores the in-plane Kirchhoff stress and psi. Variants:
+
+    nh_inline   the Neo-Hookean lines of the Q4/H8 kernels as written today (the baseline)
+    law0        detachwave.kernels.hyperelastic, law = NEO_HOOKEAN
+    mr, yeoh    the same function with law = MOONEY_RIVLIN, YEOH
+
+(the law's branch taken once outside the loop, a constant law inside: one SIMD loop per law,
+as the module docstring of detachwave.kernels.hyperelastic asks of the element kernels).
+
+Element pass: the package's serial element pass (kernels.elements.element_forces_scatter) over
+a block mesh of about 10k Q4 and 4k H8 elements at a small random deformation, and the full step
+of the integrator (forces, predictor, contact, energy bookkeeping) per element for comparison.
+
+All variants are timed in alternation (one run of each, repeated), so that a change of machine
+load hits them alike; the medians are reported, in ns per element (per stress evaluation). The
+cost of a law is then ``(t_law - t_nh_inline) / t_element_pass``: the issue's budget is <= 10 %.
+One thread (``numba.set_num_threads(1)``), after a warm-up that compiles or loads the cache.
+"""
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+
+import numba
+import numpy as np
+from numba import njit
+
+from detachwave.kernels import hyperelastic as hk
+from detachwave.kernels.q4 import inv_cbrt_poly
+
+_FM = {"contract"}
+
+
+# ---------------------------------------------------------------------------------------------
+# stress loops, 2D (plane strain)
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _nh_inline_2d(F11, F12, F21, F22, mu, K, o0, o1, o2, o3, reps):
+    for _ in range(reps):
+        for k in range(F11.shape[0]):
+            f11, f12, f21, f22 = F11[k], F12[k], F21[k], F22[k]
+            J = f11 * f22 - f12 * f21
+            c = inv_cbrt_poly(J)
+            # the lines of q4.q4_element
+            jm23 = c * c
+            b11 = f11 * f11 + f12 * f12
+            b22 = f21 * f21 + f22 * f22
+            b12 = f11 * f21 + f12 * f22
+            trb3 = (b11 + b22 + 1.0) * (1.0 / 3.0)
+            p = K * J * (J - 1.0)
+            o0[k] = mu * jm23 * (b11 - trb3) + p
+            o1[k] = mu * jm23 * (b22 - trb3) + p
+            o2[k] = mu * jm23 * b12
+            o3[k] = 0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0)
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _law_loop_2d(law, cm, F11, F12, F21, F22, o0, o1, o2, o3, reps):
+    for _ in range(reps):
+        for k in range(F11.shape[0]):
+            f11, f12, f21, f22 = F11[k], F12[k], F21[k], F22[k]
+            J = f11 * f22 - f12 * f21
+            c = inv_cbrt_poly(J)
+            b11 = f11 * f11 + f12 * f12
+            b22 = f21 * f21 + f22 * f22
+            b12 = f11 * f21 + f12 * f22
+            t11, t22, t33, t12, psi = hk.kirchhoff_2d(law, cm, J, c, b11, b22, b12)
+            o0[k] = t11
+            o1[k] = t22
+            o2[k] = t12
+            o3[k] = psi
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _law_2d(law, cm, F11, F12, F21, F22, o0, o1, o2, o3, reps):
+    """The law's branch hoisted out of the loop (a constant law in each copy: one SIMD loop per
+    law), as the element kernels will call it."""
+    if law == hk.MOONEY_RIVLIN:
+        _law_loop_2d(hk.MOONEY_RIVLIN, cm, F11, F12, F21, F22, o0, o1, o2, o3, reps)
+    elif law == hk.YEOH:
+        _law_loop_2d(hk.YEOH, cm, F11, F12, F21, F22, o0, o1, o2, o3, reps)
+    else:
+        _law_loop_2d(hk.NEO_HOOKEAN, cm, F11, F12, F21, F22, o0, o1, o2, o3, reps)
+
+
+# ---------------------------------------------------------------------------------------------
+# stress loops, 3D
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _b3(F11, F12, F13, F21, F22, F23, F31, F32, F33, k):
+    f11, f12, f13, f21, f22, f23 = F11[k], F12[k], F13[k], F21[k], F22[k], F23[k]
+    f31, f32, f33 = F31[k], F32[k], F33[k]
+    J = f11 * (f22 * f33 - f23 * f32) + f12 * (f23 * f31 - f21 * f33) + f13 * (f21 * f32 - f22 * f31)
+    b11 = f11 * f11 + f12 * f12 + f13 * f13
+    b22 = f21 * f21 + f22 * f22 + f23 * f23
+    b33 = f31 * f31 + f32 * f32 + f33 * f33
+    b12 = f11 * f21 + f12 * f22 + f13 * f23
+    b13 = f11 * f31 + f12 * f32 + f13 * f33
+    b23 = f21 * f31 + f22 * f32 + f23 * f33
+    return J, b11, b22, b33, b12, b13, b23
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _nh_inline_3d(F11, F12, F13, F21, F22, F23, F31, F32, F33, mu, K, o, reps):
+    for _ in range(reps):
+        for k in range(F11.shape[0]):
+            J, b11, b22, b33, b12, b13, b23 = _b3(F11, F12, F13, F21, F22, F23, F31, F32, F33, k)
+            c = inv_cbrt_poly(J)
+            # the lines of h8._material
+            jm23 = c * c
+            trb3 = (b11 + b22 + b33) * (1.0 / 3.0)
+            mj = mu * jm23
+            pe = K * J * (J - 1.0)
+            o[0, k] = mj * (b11 - trb3) + pe
+            o[1, k] = mj * (b22 - trb3) + pe
+            o[2, k] = mj * (b33 - trb3) + pe
+            o[3, k] = mj * b12
+            o[4, k] = mj * b13
+            o[5, k] = mj * b23
+            o[6, k] = 0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0)
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _law_loop_3d(law, cm, F11, F12, F13, F21, F22, F23, F31, F32, F33, o, reps):
+    for _ in range(reps):
+        for k in range(F11.shape[0]):
+            J, b11, b22, b33, b12, b13, b23 = _b3(F11, F12, F13, F21, F22, F23, F31, F32, F33, k)
+            c = inv_cbrt_poly(J)
+            r = hk.kirchhoff_3d(law, cm, J, c, b11, b22, b33, b12, b13, b23)
+            o[0, k] = r[0]
+            o[1, k] = r[1]
+            o[2, k] = r[2]
+            o[3, k] = r[3]
+            o[4, k] = r[4]
+            o[5, k] = r[5]
+            o[6, k] = r[6]
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _law_3d(law, cm, F11, F12, F13, F21, F22, F23, F31, F32, F33, o, reps):
+    """As :func:`_law_2d`: the law's branch hoisted out of the loop."""
+    if law == hk.MOONEY_RIVLIN:
+        _law_loop_3d(hk.MOONEY_RIVLIN, cm, F11, F12, F13, F21, F22, F23, F31, F32, F33, o, reps)
+    elif law == hk.YEOH:
+        _law_loop_3d(hk.YEOH, cm, F11, F12, F13, F21, F22, F23, F31, F32, F33, o, reps)
+    else:
+        _law_loop_3d(hk.NEO_HOOKEAN, cm, F11, F12, F13, F21, F22, F23, F31, F32, F33, o, reps)
+
+
+# ---------------------------------------------------------------------------------------------
+
+def _stress_cases(n: int, reps: int):
+    """{name: zero-argument callable running ``reps`` passes over n points} for 2D and 3D."""
+    rng = np.random.default_rng(0)
+    mu, K = 0.76e6, 15.2e6
+    cms = {"law0": (hk.NEO_HOOKEAN, (0.5 * mu, 0.0, 0.0, 0.0, K)),
+           "mr": (hk.MOONEY_RIVLIN, (0.30e6, 0.08e6, 0.0, 0.0, K)),
+           "yeoh": (hk.YEOH, (0.38e6, 0.0, -0.02e6, 0.004e6, K))}
+    F2 = [np.ascontiguousarray(x) for x in (np.eye(2).reshape(4, 1) + 0.05 * rng.standard_normal((4, n)))]
+    o2 = [np.empty(n) for _ in range(4)]
+    F3 = [np.ascontiguousarray(x) for x in (np.eye(3).reshape(9, 1) + 0.05 * rng.standard_normal((9, n)))]
+    o3 = np.empty((7, n))
+    cases = {"2d nh_inline": lambda: _nh_inline_2d(*F2, mu, K, *o2, reps)}
+    for name, (law, cm) in cms.items():
+        cases[f"2d {name}"] = (lambda law=law, cm=cm: _law_2d(law, cm, *F2, *o2, reps))
+    cases["3d nh_inline"] = lambda: _nh_inline_3d(*F3, mu, K, o3, reps)
+    for name, (law, cm) in cms.items():
+        cases[f"3d {name}"] = (lambda law=law, cm=cm: _law_3d(law, cm, *F3, o3, reps))
+    return cases
+
+
+def _element_cases(n2: int, n3: int, steps: int):
+    """The serial element pass and the full serial step per element, Q4 and H8."""
+    from detachwave.integrate.explicit import Explicit
+    from detachwave.kernels import elements
+    from detachwave.material import NeoHookean
+    from detachwave.mesh.generate import block
+    from detachwave.mesh.generate3d import block3d
+    from detachwave.model import build_model
+
+    mat = NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0)
+    cd = mat.wave_speeds().longitudinal
+    cases, sizes = {}, {}
+    ny = max(1, int(round(np.sqrt(n2 / 4.0))))
+    nz = max(1, int(round((n3 / 4.0) ** (1 / 3))))
+    for dim, mesh in ((2, block(4 * ny * 1e-3, ny * 1e-3, 1e-3)),
+                      (3, block3d(2 * nz * 1e-3, 2 * nz * 1e-3, nz * 1e-3, 1e-3))):
+        model = build_model(mesh, mat)
+        ig = Explicit(model, 0.5 * model.stable_time_step(0.06), serial=True)
+        rng = np.random.default_rng(1)
+        ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)       # |H| ~ 0.03: J - 1 ~ 1e-2
+        ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
+        ig.vn[:] = ig.v
+        args = (ig.u, ig.v, ig.conn, ig.geo, mat.shear_modulus, mat.bulk_modulus, mat.density, cd, 0.06, 1.2,
+                0.0, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
+                ig.dt)
+
+        def passes(args=args):
+            for _ in range(steps):
+                elements.element_forces_scatter(*args)
+
+        tag = "q4" if dim == 2 else "h8"
+        cases[f"{tag} element pass"] = passes
+        cases[f"{tag} full step"] = (lambda ig=ig: ig.advance_to(np.inf, max_steps=steps))
+        sizes[tag] = mesh.n_elements
+    return cases, sizes
+
+
+def run(quick: bool = False) -> dict:
+    numba.set_num_threads(1)
+    n, reps, steps, repeats = (4096, 200, 20, 5) if quick else (4096, 1000, 100, 11)
+    stress = _stress_cases(n, reps)
+    elems, sizes = _element_cases(10_000, 4_000, steps)
+    per = {k: n * reps for k in stress}
+    per.update({k: sizes[k[:2]] * steps for k in elems})
+    cases = {**stress, **elems}
+    for f in cases.values():                # compile / load the cache, warm up
+        f()
+    times = {k: [] for k in cases}
+    for _ in range(repeats):                # alternating runs
+        for k, f in cases.items():
+            t0 = time.perf_counter()
+            f()
+            times[k].append((time.perf_counter() - t0) / per[k] * 1e9)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    low = {k: min(v) for k, v in times.items()}
+    out = {"ns_per_element": med, "min_ns": low, "max_ns": {k: max(v) for k, v in times.items()},
+           "elements": sizes, "points": n, "repeats": repeats}
+    # the ratios from the medians and, on a shared machine where other jobs take the cores in
+    # turn, from the fastest runs (the least disturbed)
+    for key, t in (("ratios", med), ("ratios_of_minima", low)):
+        ratios = {}
+        for d, tag in (("2d", "q4"), ("3d", "h8")):
+            base = t[f"{d} nh_inline"]
+            pas = t[f"{tag} element pass"]
+            ratios[f"{d} stress nh_inline / {tag} element pass"] = base / pas
+            for law in ("law0", "mr", "yeoh"):
+                ratios[f"{d} {law} / nh_inline"] = t[f"{d} {law}"] / base
+                ratios[f"{d} {law} extra / {tag} element pass"] = (t[f"{d} {law}"] - base) / pas
+        out[key] = ratios
+    return out
+
+
+def main(argv) -> None:
+    res = run(quick="--quick" in argv)
+    if "--json" in argv:
+        print(json.dumps(res, indent=2))
+        return
+    print(f"ns per element / per stress evaluation (median of {res['repeats']} alternating runs, 1 thread; "
+          f"{res['points']} points, Q4 {res['elements']['q4']} and H8 {res['elements']['h8']} elements)")
+    for k, v in res["ns_per_element"].items():
+        print(f"  {k:22s} {v:9.2f}   [min {res['min_ns'][k]:.2f}, max {res['max_ns'][k]:.2f}]")
+    print("ratios: of the medians, of the minima")
+    for k, v in res["ratios"].items():
+        print(f"  {k:44s} {v:7.3f} {res['ratios_of_minima'][k]:7.3f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
