@@ -142,13 +142,18 @@ def register(app: typer.Typer) -> None:
     def demo(out: Path = typer.Option(Path("detachwave-demo"), "-o", "--out", help="Run folder to write."),
              quick: bool = typer.Option(False, "--quick", help="Coarser and shorter (CI, under 30 s)."),
              three_d: bool = typer.Option(False, "--3d", help="The 3D hemisphere instead of the 2D half-disk."),
+             sound: bool = typer.Option(False, "--sound", help="Slide 50 ms on the coarse mesh and write the "
+                                        "squeak: squeak.wav, its JSON and figures (detachwave sound)."),
              overwrite: bool = typer.Option(True, "--overwrite/--no-overwrite",
                                             help="Replace the folder of an earlier run (never one detachwave did not write)."),
              figure_format: str = format_option(),
              dry_run: bool = typer.Option(False, "--dry-run", help="Print the cost estimate and stop.")) -> None:
         """Run the paper's 2D case (no files needed), write its run folder and a kymograph figure."""
         from detachwave.config.load import load_config
-        if three_d:
+        if sound:       # the squeak: a longer slide on the coarse mesh (detachwave.sound.commands)
+            from detachwave.sound.commands import sound_demo_base
+            config = load_config(base=sound_demo_base(quick, three_d))
+        elif three_d:
             try:
                 from detachwave.run.setup3d import demo_base_3d
             except ImportError:
@@ -167,6 +172,9 @@ def register(app: typer.Typer) -> None:
             from detachwave.run.quicklook import kymograph_png
             kymograph_png(ds, png, figure_format)
         typer.echo(f"kymograph: {png}")
+        if sound:
+            from detachwave.sound.commands import demo_sound
+            demo_sound(ds, out, figure_format)
 
     @app.command()
     def verify() -> None:
