@@ -186,12 +186,8 @@ def collect(out_dir, write: bool = True) -> pd.DataFrame:
     from pathlib import Path
 
     from detachwave._version import __version__
-    from detachwave.errors import UserInputError
 
-    out_dir = Path(out_dir)
-    if not (out_dir / store.PLAN).exists():
-        raise UserInputError(f"'{out_dir}' is not a sweep folder (no {store.PLAN}); run "
-                             "`detachwave sweep SWEEP.toml -o DIR` first")
+    out_dir = store.require_sweep_folder(out_dir, "collecting a sweep")
     plan = pd.read_csv(out_dir / store.PLAN)
     table = pd.DataFrame([point_row(r, out_dir) for r in plan.to_dict("records")])
     head = ["point", "index", "replicate", "config_hash", *STATUS_COLUMNS, "run_time", *SPEED_NAMES]

@@ -84,12 +84,14 @@ def register(app: typer.Typer) -> None:
                html: bool = typer.Option(False, "--html", help="Also write report.html."),
                figure_format: str = format_option()) -> None:
         """Collect a sweep and write DIR/report/report.md with the Fig. 4 panels and the claims."""
+        from detachwave.sweep.store import require_sweep_folder
+
+        figure_format = check_format(figure_format)
+        require_sweep_folder(directory)          # before anything is imported or created
         from detachwave.outdir import output_folder
         from detachwave.plot.report import write_report
 
-        figure_format = check_format(figure_format)
-        # DIR/report is rewritten in place if detachwave wrote it (refused otherwise); nothing is
-        # created when DIR is missing (write_report says so)
+        # DIR/report is rewritten in place if detachwave wrote it (refused otherwise)
         with output_folder(directory / "report", resume=True, parents=False, command="report"):
             path = write_report(directory, html=html, figure_format=figure_format)
         typer.echo(f"report written to {path}")

@@ -26,6 +26,21 @@ PLAN = "plan.csv"
 STATES = ("done", "failed", "partial", "new")
 
 
+def require_sweep_folder(directory: str | Path, command: str = "detachwave report") -> Path:
+    """``directory`` as a Path if it is a sweep folder (it holds plan.csv); else a UserInputError
+    naming the folder, what is missing and how to make one."""
+    from detachwave.errors import UserInputError
+
+    path = Path(directory)
+    if not path.is_dir():
+        raise UserInputError(f"{command}: the sweep folder '{path}' does not exist; give the folder that "
+                             "`detachwave sweep SWEEP.toml -o DIR` wrote")
+    if not (path / PLAN).is_file():
+        raise UserInputError(f"{command}: '{path}' is not a sweep folder (no {PLAN}); run "
+                             f"`detachwave sweep SWEEP.toml -o {path}` first")
+    return path
+
+
 def point_dir(root: str | Path, point_id: str) -> Path:
     return Path(root) / POINTS / point_id
 
