@@ -49,6 +49,13 @@ def test_figures_skip_absent_data(paper_cycles, tmp_path):
                      "frequency.png"}     # frequency from the kymograph column at x = 0
 
 
+def test_figures_a_caller_writes_itself_are_skipped(paper_cycles, tmp_path):
+    ds = paper_cycles[0]
+    names = {p.name for p in write_outputs(analyze(ds), ds, tmp_path, skip_figures=("kymograph",))}
+    assert "kymograph.png" not in names and "front_speeds.png" in names
+    assert not (tmp_path / "kymograph.png").exists()
+
+
 def test_figure_functions_take_and_return_an_axes(full_dataset):
     import matplotlib.pyplot as plt
     analysis = analyze(full_dataset)

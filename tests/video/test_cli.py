@@ -78,3 +78,40 @@ def test_hertz_command(tmp_path, capsys):
     assert "E* = 1.5e+06" in capsys.readouterr().out
     assert main(["hertz", str(tmp_path / "missing.csv"), "--radius", "0.02"]) == 2
     assert main(["hertz", str(tmp_path / "h.csv"), "--radius", "-1"]) == 2
+
+
+def test_hertz_json_is_never_replaced_silently(tmp_path):
+    force = np.linspace(0.1, 2, 10)
+    a = np.cbrt(3 * force * 0.02 / (4 * 1.5e6))
+    pd.DataFrame({"normal_force_N": force, "contact_radius_m": a}).to_csv(tmp_path / "h.csv", index=False)
+    target = tmp_path / "h.json"
+    target.write_text("my notes")
+    args = ["hertz", str(tmp_path / "h.csv"), "--radius", "0.02", "--json", str(target)]
+    assert main(args) == 2 and target.read_text() == "my notes"
+    assert main(args + ["--overwrite"]) == 0
+    assert json.loads(target.read_text())["contact_modulus"] == pytest.approx(1.5e6, rel=1e-6)
+    assert main(["hertz", str(tmp_path / "h.csv"), "--radius", "0.02",
+                 "--json", str(tmp_path / "absent" / "h.json")]) == 2           # no such folder
+    assert main(["hertz", str(tmp_path / "h.csv"), "--radius", "0.02", "--json", str(tmp_path)]) == 2
+
+
+def test_the_video_kymograph_png_is_the_two_frame_figure(tmp_path, video, monkeypatch):
+    """The analysis writes its figures into the video folder too; its one-panel kymograph figure
+    must not replace (nor be replaced by) the lab- and sample-frame figure of the same name: no
+    figure of the folder is written twice."""
+    from matplotlib.image import imread
+
+    from detachwave.plot import save
+    written, save_figure = [], save.save_figure
+
+    def recording(fig, stem, *args, **kwargs):
+        path = save_figure(fig, stem, *args, **kwargs)
+        written.append(path.name)
+        return path
+    monkeypatch.setattr(save, "save_figure", recording)
+    out = tmp_path / "run"
+    assert main(["video", str(video), "-o", str(out), "--pixel-size", "0.2mm"]) == 0
+    assert "front_speeds.png" in written and "kymograph.png" in written     # the analysis's and the video's
+    assert len(written) == len(set(written)), written
+    rows, cols = imread(out / "kymograph.png").shape[:2]
+    assert cols / rows > 2.0                                     # two panels side by side (one: 7 x 5)

@@ -43,9 +43,10 @@ FIGURE_SIZES = {"normal_force": (9.0, 4.0), "frequency": (7.0, 8.0)}
 
 
 def write_outputs(analysis, ds: xr.Dataset, out_dir, *, overwrite: bool = False,
-                  figure_format: str = "png") -> list[Path]:
+                  figure_format: str = "png", skip_figures: tuple[str, ...] = ()) -> list[Path]:
     """Write fronts.csv, summary.json and the figures (``figure_format`` png, pdf or svg) into
-    ``out_dir`` (created if needed).
+    ``out_dir`` (created if needed), except the figures named in ``skip_figures`` (names without
+    suffix, e.g. ``"kymograph"``: a caller that writes a figure of that name itself).
 
     Returns the paths written. Raises :class:`UserInputError` if any of them exists and
     ``overwrite`` is False, or for an unknown ``figure_format``.
@@ -53,7 +54,7 @@ def write_outputs(analysis, ds: xr.Dataset, out_dir, *, overwrite: bool = False,
     from detachwave.plot.save import figure_path, new_figure, save_figure
 
     out = Path(out_dir)
-    jobs = _figure_jobs(analysis, ds)
+    jobs = {name: draw for name, draw in _figure_jobs(analysis, ds).items() if name not in skip_figures}
     paths = [out / "fronts.csv", out / "summary.json"] + [figure_path(out / name, figure_format)
                                                           for name in jobs]
     existing = [p.name for p in paths if p.exists()]

@@ -76,12 +76,15 @@ def hertz(
     radius: float = typer.Option(..., help="Sphere radius R (m), e.g. 0.02."),
     poisson_ratio: Optional[float] = typer.Option(None, help="nu, to give E = E* (1 - nu^2)."),
     json_out: Optional[Path] = typer.Option(None, "--json", help="Also write the result as JSON here."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace the --json file if it exists."),
 ) -> None:
     """Fit the contact modulus E* (and E) of a sphere from Hertz load / contact-size data."""
     from detachwave.video.hertz import fit_hertz, read_hertz_table
     from detachwave.errors import UserInputError
     if not table.is_file():
         raise UserInputError(f"Hertz table {str(table)!r} does not exist; check the path")
+    if json_out is not None:
+        _check_json_out(json_out, overwrite)
     force, a = read_hertz_table(table)
     fit = fit_hertz(force, a, radius, poisson_ratio)
     typer.echo(f"E* = {fit.contact_modulus:.6g} +/- {fit.contact_modulus_stderr:.3g} Pa "
@@ -90,6 +93,20 @@ def hertz(
         typer.echo(f"E  = {fit.youngs_modulus:.6g} +/- {fit.youngs_modulus_stderr:.3g} Pa (nu = {poisson_ratio})")
     if json_out is not None:
         json_out.write_text(json.dumps(fit.as_dict(), indent=2))
+
+
+def _check_json_out(path: Path, overwrite: bool) -> None:
+    """Refuse (UserInputError) a --json path that is a folder, whose folder is missing, or that
+    exists without ``overwrite`` (an existing file is never replaced silently)."""
+    from detachwave.errors import UserInputError
+    if path.is_dir():
+        raise UserInputError(f"--json {str(path)!r} is a folder; give the path of the JSON file to write")
+    if not path.parent.is_dir():
+        raise UserInputError(f"--json {str(path)!r}: its folder {str(path.parent)!r} does not exist; create it "
+                             "or give another path")
+    if path.exists() and not overwrite:
+        raise UserInputError(f"--json {str(path)!r} already exists; pass --overwrite to replace it, or give "
+                             "another path")
 
 
 def register(app: typer.Typer) -> None:

@@ -44,7 +44,11 @@ def write_run(result, out: Path, analysis=None, fronts: pd.DataFrame | None = No
     from detachwave.video.figures import save_kymograph_figure
     if analysis is not None:
         from detachwave.analysis import write_outputs
-        write_outputs(analysis, result.kymograph, out, overwrite=True, figure_format=figure_format)
+        # kymograph.png of a video folder is the lab- and sample-frame figure below; the
+        # analysis's own kymograph figure (the sample frame alone) is not written, so neither
+        # replaces the other
+        write_outputs(analysis, result.kymograph, out, overwrite=True, figure_format=figure_format,
+                      skip_figures=("kymograph",))
     from detachwave.contract import write_kymograph       # the results contract's CF attributes
     write_kymograph(result.kymograph, out / "kymograph.nc", title="detachwave kymograph of a TIR video (sample frame)")
     write_kymograph(result.kymograph_lab, out / "kymograph_lab.nc", title="detachwave kymograph of a TIR video (lab frame)")
