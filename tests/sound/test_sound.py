@@ -268,3 +268,51 @@ def test_bad_input_is_a_user_error(tmp_path, capsys):
     assert main(["sound", str(good), "-o", str(out), "--no-figures"]) == 2     # exists
     assert "--overwrite" in capsys.readouterr().err
     assert main(["sound", str(good), "-o", str(out), "--no-figures", "--overwrite"]) == 0
+
+
+# --- figures and 3D ------------------------------------------------------------------------------
+
+def outside(fig) -> list[str]:
+    """Artists whose rendered extent leaves the figure (1 px tolerance; as tests/test_figures.py)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    W, H = fig.bbox.width, fig.bbox.height
+    boxes = [(f"axes {k}", ax.get_tightbbox(renderer)) for k, ax in enumerate(fig.axes)]
+    return [name for name, b in boxes if b.x0 < -1 or b.y0 < -1 or b.x1 > W + 1 or b.y1 > H + 1]
+
+
+@pytest.mark.parametrize("repeat", [None, 0.5])
+def test_figures_are_not_clipped_and_label_symbols_with_units(repeat, tmp_path):
+    from detachwave.plot.save import new_figure
+    from detachwave.sound.figures import plot_spectrum, plot_waveform_and_spectrogram, write_figures
+    s = render(run_like(), repeat_to=repeat)
+    fig = new_figure((6.4, 4.4))
+    ax = plot_spectrum(s, fig.subplots())
+    assert outside(fig) == []
+    assert ax.get_xlabel() == "frequency $f$ (Hz)" and "dB re (20 µPa)²/Hz" in ax.get_ylabel()
+    assert "audible band 20 Hz–20 kHz" in [t.get_text() for t in ax.get_legend().get_texts()]
+    fig = plot_waveform_and_spectrogram(s, new_figure((6.4, 5.6)))
+    assert outside(fig) == []
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert "pressure $p$ (Pa)" in labels and "frequency $f$ (Hz)" in labels
+    assert fig.axes[1].get_xlabel() == "time at the listener $t$ (ms)"
+    assert ("repeated" in fig.axes[0].get_title()) == (repeat is not None)
+    paths = write_figures(s, tmp_path / "sq", "svg")
+    assert [p.suffix for p in paths] == [".svg", ".svg"]
+
+
+def test_3d_forces_are_used_as_newtons_and_the_azimuth_picks_f_y():
+    f = 2500.0
+    t = np.arange(0, 0.1, 1e-6)
+    wave_y = np.sin(2 * np.pi * f * t)
+    ds = xr.Dataset({"normal_force": ("time", np.full_like(t, 8.0), {"units": "N"}),
+                     "tangential_force": ("time", np.full_like(t, 5.0), {"units": "N"}),
+                     "tangential_force_y": ("time", wave_y, {"units": "N"})},
+                    coords={"time": t})
+    forces = read_forces(ds)
+    assert forces.dim == 3 and forces.depth is None
+    along_y = render(ds, angle_deg=90.0, azimuth_deg=90.0)
+    along_x = render(ds, angle_deg=90.0, azimuth_deg=0.0)
+    expected = 2 * math.pi * f / (4 * math.pi * C0 * math.sqrt(2))
+    assert float(np.sqrt(np.mean(interior(along_y) ** 2))) == pytest.approx(expected, rel=1e-3)
+    assert float(np.sqrt(np.mean(interior(along_x) ** 2))) < 1e-6 * expected

@@ -85,16 +85,10 @@ def print_summary(sound, paths) -> None:
 
 def write_sound(sound, wav: Path, figures: bool, fmt: str) -> list[Path]:
     paths = sound.write(wav)
-    sound.metadata.update(_wav_meta(paths[1]))
     if figures:
         from detachwave.sound.figures import write_figures
         paths += write_figures(sound, wav.with_suffix(""), fmt)
     return paths
-
-
-def _wav_meta(json_path: Path) -> dict:
-    import json
-    return {"wav": json.loads(Path(json_path).read_text())["wav"]}
 
 
 def sound_command(

@@ -280,6 +280,7 @@ class Sound:
                        "pascal_per_count": scale, "full_scale_pa": scale * FULL_SCALE,
                        "peak_dbfs": -1.0, "edge_fades_s": EDGE_FADE,
                        "calibration": "pressure (Pa) = sample (int16 count) * pascal_per_count"}
+        self.metadata["wav"] = meta["wav"]
         tag = "REPEATED steady part; " if self.repeated else ""
         rep = meta.get("repeat") or {}
         comment = (f"pascal_per_count={scale:.9g}; {tag}far-field dipole pressure at "
