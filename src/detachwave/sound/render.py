@@ -290,9 +290,9 @@ class Sound:
         if self.repeated:
             comment += (f"; steady part {rep['window_start_s']:.6g}-{rep['window_end_s']:.6g} s repeated to "
                         f"{rep['duration_s']:g} s with {rep['crossfade_s'] * 1e3:.3g} ms crossfades")
-        import detachwave
+        from detachwave._version import __version__
         info = {"INAM": ("detachwave squeak (REPEATED steady part)" if self.repeated else "detachwave squeak"),
-                "ISFT": f"detachwave {detachwave.__version__}", "ICMT": comment}
+                "ISFT": f"detachwave {__version__}", "ICMT": comment}
         write_wav(path, counts, self.rate, info)
         paths = [path]
         if sidecar:
@@ -399,9 +399,9 @@ def render(result, *, distance: float = 1.0, angle_deg: float = 0.0, azimuth_deg
         pressure, time = p48, t_emit + delay
         t_window = (steady.start + delay, steady.end + delay)
 
-    import detachwave
+    from detachwave._version import __version__
     meta = {
-        "written_by": f"detachwave {detachwave.__version__}",
+        "written_by": f"detachwave {__version__}",
         "source": source,
         "model": "far-field compact dipole (Curle): p = n . dF/dt (t - r/c0) / (4 pi c0 r)",
         "listener": {"distance_m": float(distance), "angle_deg": float(angle_deg),
