@@ -7,16 +7,27 @@ scaling fits and a report that checks the paper's claims (docs/sweeps.md)::
 """
 from __future__ import annotations
 
-_EXPORTS = {"load_spec": "plan", "build_plan": "plan", "run_sweep": "dask_runner",
-            "collect": "collect", "bootstrap_power_law": "scaling", "sweep_fits": "study",
-            "check_claims": "claims"}
-
-
 def __getattr__(name):  # lazy: importing the package does not import dask or matplotlib
-    if name in _EXPORTS:
-        import importlib
-        return getattr(importlib.import_module(f"detachwave.sweep.{_EXPORTS[name]}"), name)
+    if name in ("load_spec", "build_plan"):
+        from detachwave.sweep import plan
+        return getattr(plan, name)
+    if name == "run_sweep":
+        from detachwave.sweep.dask_runner import run_sweep
+        return run_sweep
+    if name == "collect":
+        from detachwave.sweep.collect import collect
+        return collect
+    if name == "bootstrap_power_law":
+        from detachwave.sweep.scaling import bootstrap_power_law
+        return bootstrap_power_law
+    if name == "sweep_fits":
+        from detachwave.sweep.study import sweep_fits
+        return sweep_fits
+    if name == "check_claims":
+        from detachwave.sweep.claims import check_claims
+        return check_claims
     raise AttributeError(f"module 'detachwave.sweep' has no attribute {name!r}")
 
 
-__all__ = list(_EXPORTS)
+__all__ = ["load_spec", "build_plan", "run_sweep", "collect", "bootstrap_power_law", "sweep_fits",
+           "check_claims"]
