@@ -210,7 +210,8 @@ print(json.dumps({"changed": changed, "pyplot": "matplotlib.pyplot" in sys.modul
 #: on import)
 IMPORTED = (("detachwave", "detachwave.cli"),
             ("detachwave.plot.figures", "detachwave.plot.report", "detachwave.video.figures",
-             "detachwave.run.quicklook", "detachwave.analysis.outputs", "detachwave.sweep.converge"))
+             "detachwave.run.quicklook", "detachwave.analysis.outputs", "detachwave.sweep.converge",
+             "detachwave.sound.figures"))
 
 
 @pytest.mark.parametrize("modules", IMPORTED, ids=["package_and_cli", "figure_modules"])
