@@ -1,5 +1,6 @@
 """Cost of the Mooney-Rivlin and Yeoh stress against the Neo-Hookean one, and their share of an
-element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`.
+element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`; with `--accuracy` the
+laws' max relative errors against the independent truths of tests/core/test_hyperelastic.py.
 
 Stress alone: a tight, vectorizable loop over N points (structure of arrays, as the element
 kernels' blocks) that forms J, J^(-1/3) (the kernels' branch-free ``inv_cbrt_poly``) and
@@ -23,6 +24,7 @@ One thread (``numba.set_num_threads(1)``), after a warm-up that compiles or load
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import statistics
 import sys
@@ -248,7 +250,120 @@ def run(quick: bool = False) -> dict:
     return out
 
 
+# ---------------------------------------------------------------------------------------------
+# accuracy figures (the quantities tests/core/test_hyperelastic.py asserts, as numbers)
+
+def accuracy() -> dict:
+    """Max relative errors of the laws against their independent truths (see the tests)."""
+    from scipy.optimize import brentq
+
+    from detachwave.material.hyperelastic import MooneyRivlin, Yeoh, kernel_law, neo_hookean_coefficients
+    from detachwave.material.neo_hookean import NeoHookean
+
+    rho = 1150.0
+    laws = {"mooney_rivlin": MooneyRivlin(0.30e6, 0.08e6, 2.0 / (20 * 0.76e6), rho),
+            "yeoh": Yeoh(0.30e6, -0.03e6, 0.006e6, 2.0 / (20 * 0.60e6), rho)}
+    rng = np.random.default_rng(7)
+
+    def rand_F(plane):
+        while True:
+            F = np.eye(3) + 0.3 * rng.standard_normal((3, 3))
+            if plane:
+                F[2, :2] = F[:2, 2] = 0.0
+                F[2, 2] = 1.0
+            if 0.7 <= np.linalg.det(F) <= 1.4:
+                return F
+
+    def compiled(mat, F, plane):
+        law, cm = kernel_law(mat)
+        if plane:
+            t = hk.stress_2d(law, cm, F[None, :2, :2].copy())[0][0]
+            return np.array([[t[0], t[3], 0], [t[3], t[1], 0], [0, 0, t[2]]])
+        t = hk.stress_3d(law, cm, F[None].copy())[0][0]
+        return np.array([[t[0], t[3], t[4]], [t[3], t[1], t[5]], [t[4], t[5], t[2]]])
+
+    res = {}
+    for name, mat in laws.items():
+        cs = cd = cp = 0.0
+        for plane in (False, True):
+            for _ in range(100):
+                F = rand_F(plane)
+                P = mat.first_piola(F)
+                s = np.abs(P).max()
+                d1 = np.zeros((3, 3))
+                d2 = np.zeros((3, 3))
+                for i in range(3):
+                    for j in range(3):
+                        E = np.zeros((3, 3))
+                        E[i, j] = 1.0
+                        d1[i, j] = mat.strain_energy(F + 1e-30j * E).imag / 1e-30
+                        d2[i, j] = (mat.strain_energy(F + 1e-5 * E) - mat.strain_energy(F - 1e-5 * E)) / 2e-5
+                cs = max(cs, np.abs(P - d1).max() / s)
+                cd = max(cd, np.abs(P - d2).max() / s)
+                tau = mat.kirchhoff_stress(F)
+                # in ulps of the stress scale max|tau| + K0 (one ulp of J moves the pressure by eps K0)
+                cp = max(cp, np.abs(compiled(mat, F, plane) - tau).max() / (np.abs(tau).max() + mat.bulk_modulus))
+        res[f"{name}: P vs complex step"] = cs
+        res[f"{name}: P vs central differences (h = 1e-5)"] = cd
+        res[f"{name}: compiled vs Python (in eps of max|tau| + K0)"] = cp / np.finfo(float).eps
+        # tangent at I
+        mu0, K0 = mat.shear_modulus, mat.bulk_modulus
+        d = np.eye(3)
+        ref = (K0 * np.einsum("ij,kl->ijkl", d, d) + mu0 * (np.einsum("ik,jl->ijkl", d, d)
+               + np.einsum("il,jk->ijkl", d, d) - 2 / 3 * np.einsum("ij,kl->ijkl", d, d)))
+        A = np.zeros((3, 3, 3, 3))
+        for k in range(3):
+            for L in range(3):
+                E = np.zeros((3, 3))
+                E[k, L] = 1e-6
+                A[:, :, k, L] = (mat.first_piola(d + E) - mat.first_piola(d - E)) / 2e-6
+        res[f"{name}: tangent at I vs isotropic (mu0, K0), / K0"] = np.abs(A - ref).max() / K0
+        # uniaxial, K0/mu0 = 1e5, and simple shear
+        m = dataclasses.replace(mat, d1=2.0 / (1e5 * mu0))
+        worst = 0.0
+        for lam in (0.5, 0.8, 1.2, 2.0, 3.0):
+            def P22(t):
+                F = np.diag([lam, t, t])
+                return m.kirchhoff_stress(F) @ np.linalg.inv(F).T
+            t = brentq(lambda t: P22(t)[1, 1], 0.5 * lam ** -0.5, 2 * lam ** -0.5, xtol=1e-15, rtol=1e-15)
+            got = P22(t)[0, 0]
+            if name == "mooney_rivlin":
+                ex = 2 * (lam - lam ** -2) * (m.c10 + m.c01 / lam)
+            else:
+                x = lam ** 2 + 2 / lam - 3
+                ex = 2 * (lam - lam ** -2) * (m.c10 + 2 * m.c20 * x + 3 * m.c30 * x * x)
+            worst = max(worst, abs(got / ex - 1))
+        res[f"{name}: uniaxial vs incompressible closed form, K0/mu0 = 1e5"] = worst
+        worst = 0.0
+        for g in (0.05, 0.4, 1.0, 2.5):
+            F = np.eye(3)
+            F[0, 1] = g
+            ex = (2 * (mat.c10 + mat.c01) * g if name == "mooney_rivlin"
+                  else 2 * g * (mat.c10 + 2 * mat.c20 * g ** 2 + 3 * mat.c30 * g ** 4))
+            for tau in (mat.kirchhoff_stress(F), compiled(mat, F, True), compiled(mat, F, False)):
+                worst = max(worst, abs(tau[0, 1] / ex - 1))
+        res[f"{name}: simple shear vs closed form"] = worst
+    # Neo-Hookean limit
+    nh = NeoHookean.from_inputs(1.1e6, rho, bulk_to_shear_ratio=20.0)
+    c10, d1 = neo_hookean_coefficients(nh)
+    worst = 0.0
+    for m in (MooneyRivlin(c10, 0.0, d1, rho), Yeoh(c10, 0.0, 0.0, d1, rho)):
+        for plane in (False, True):
+            for _ in range(100):
+                F = rand_F(plane)
+                ref = nh.kirchhoff_stress(F)
+                s = np.abs(ref).max()
+                worst = max(worst, np.abs(m.kirchhoff_stress(F) - ref).max() / (s + nh.bulk_modulus),
+                            np.abs(compiled(m, F, plane) - ref).max() / (s + nh.bulk_modulus))
+    res["Neo-Hookean limit (Python and compiled) vs NeoHookean, in eps of max|tau| + K"] = worst / np.finfo(float).eps
+    return res
+
+
 def main(argv) -> None:
+    if "--accuracy" in argv:
+        for k, v in accuracy().items():
+            print(f"  {k:66s} {v:.3g}")
+        return
     res = run(quick="--quick" in argv)
     if "--json" in argv:
         print(json.dumps(res, indent=2))

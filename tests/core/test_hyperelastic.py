@@ -144,13 +144,14 @@ def test_neo_hookean_limit_equals_the_package_law():
         for _ in range(10):
             F = random_F(rng, plane)
             ref = nh.kirchhoff_stress(F)
-            scale = np.abs(ref).max()
+            # round-off: the same terms in another order, a few eps of max|tau| + K (the pressure
+            # K J (J - 1) moves by eps K per ulp of J; see test_compiled_stress_equals_the_python_law)
+            tol = 8 * EPS * (np.abs(ref).max() + nh.bulk_modulus)
             for m in (mr, ye):
-                # round-off: the same terms in another order (a few eps of the largest term)
-                assert np.abs(m.kirchhoff_stress(F) - ref).max() < 1e-14 * scale * 10
+                assert np.abs(m.kirchhoff_stress(F) - ref).max() < tol
                 assert m.strain_energy(F) == pytest.approx(nh.strain_energy(F), rel=1e-13)
-                assert np.abs(compiled_tau(m, F)[0] - ref).max() < 1e-14 * scale * 10
-            assert np.abs(compiled_tau(nh, F)[0] - ref).max() < 1e-14 * scale * 10
+                assert np.abs(compiled_tau(m, F)[0] - ref).max() < tol
+            assert np.abs(compiled_tau(nh, F)[0] - ref).max() < tol
     for m in (mr, ye):
         assert m.shear_modulus == nh.shear_modulus and m.bulk_modulus == pytest.approx(nh.bulk_modulus, rel=1e-15)
         assert m.wave_speeds() == nh.wave_speeds()
@@ -207,17 +208,21 @@ def test_compiled_limit_equals_the_element_kernels_neo_hookean_stress(law):
          "yeoh": Yeoh(c10, 0.0, 0.0, d1, RHO)}[law]
     mat_tuple = (nh.shear_modulus, nh.bulk_modulus, RHO, 0.0, 0.0, 0.0, 0.0)
     rng = np.random.default_rng(23)
+    worst = 0.0
     for _ in range(10):
         F = random_F(rng, plane=True, scale=0.15)
         tau, _ = compiled_tau(m, F)
         P = (tau @ np.linalg.inv(F).T)[:2, :2]
         Pk = _q4_stress(F[:2, :2], mat_tuple)
-        assert np.abs(P - Pk).max() < 64 * EPS * np.abs(Pk).max() * 20    # K/mu = 20: |p| ~ 20 |dev|
+        worst = max(worst, np.abs(P - Pk).max() / (np.abs(Pk).max() + nh.bulk_modulus))
         F = random_F(rng, scale=0.15)
         tau, _ = compiled_tau(m, F)
         P = tau @ np.linalg.inv(F).T
         Pk = _h8_stress(F, mat_tuple)
-        assert np.abs(P - Pk).max() < 64 * EPS * np.abs(Pk).max() * 20
+        worst = max(worst, np.abs(P - Pk).max() / (np.abs(Pk).max() + nh.bulk_modulus))
+    # the scale of round-off of test_compiled_stress_equals_the_python_law, plus the few roundings
+    # of the recovery from the forces and of P = tau F^-T
+    assert worst < 16 * EPS, worst / EPS
 
 
 # --- 3. the small-strain limit ---------------------------------------------------------------
@@ -372,19 +377,20 @@ def test_simple_shear_closed_form(mat):
 @pytest.mark.parametrize("mat", LAWS + [NeoHookean.from_inputs(1.1e6, RHO, bulk_to_shear_ratio=20.0)],
                          ids=IDS + ["neo_hookean"])
 def test_compiled_stress_equals_the_python_law(mat, plane):
-    # the same closed formulas evaluated in another order (NumPy matrix products and traces vs
-    # scalar sums with FMA contraction, J^-2/3 from 1/cbrt vs J ** (-2/3)): each stress component is
-    # a sum of ~10 rounded terms of size <= the largest stress component times K0/mu0 (the
-    # pressure K J (J - 1) carries the round-off of J - 1 scaled by K): bound 16 eps K0/mu0
+    # the same closed formulas evaluated in another order (NumPy matrix products, LU determinant
+    # and traces vs scalar sums with FMA contraction, J^-2/3 from 1/cbrt vs J ** (-2/3)): each
+    # component is a sum of ~10 rounded terms of size <= max|tau|, and the pressure K0 J (J - 1)
+    # moves by eps K0 per ulp of J, so the scale of the round-off is eps (max|tau| + K0); measured
+    # <= 3 of it over these 200 points, asserted 8
     rng = np.random.default_rng(51)
     worst = 0.0
     for _ in range(200):
         F = random_F(rng, plane)
         ref = mat.kirchhoff_stress(F)
         tau, psi = compiled_tau(mat, F)
-        worst = max(worst, np.abs(tau - ref).max() / np.abs(ref).max())
+        worst = max(worst, np.abs(tau - ref).max() / (np.abs(ref).max() + mat.bulk_modulus))
         assert psi == pytest.approx(mat.strain_energy(F), rel=1e-13)
-    assert worst < 16 * EPS * 20, worst / EPS
+    assert worst < 8 * EPS, worst / EPS
 
 
 # --- 6. parameter checks ---------------------------------------------------------------------
@@ -459,3 +465,24 @@ def test_drucker_instability_of_mooney_rivlin_at_the_analytic_stretch():
         check_parameters("mooney_rivlin", c10=c10, c01=c01, d1=1e-7)
     # narrowing the range below the onset accepts it
     assert check_parameters("mooney_rivlin", c10=c10, c01=c01, d1=1e-7, stretch_range=(0.95, 0.9 * root)) == []
+
+
+def test_the_fitting_example_of_docs_materials_runs_and_recovers_the_law():
+    # the python block of docs/materials.md, run as a newcomer would: its synthetic data come from
+    # C10 = 0.30 MPa, C20 = -0.02 MPa, C30 = 4 kPa, which the linear least squares must return
+    # to round-off (the data are exact, the fit is well conditioned)
+    import contextlib
+    import io
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "docs" / "materials.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 1
+    ns: dict = {}
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        exec(compile(blocks[0], "docs/materials.md", "exec"), ns)
+    assert "mu0 = 6e+05 Pa" in out.getvalue()
+    assert ns["c10"] == pytest.approx(0.30e6, rel=1e-10)
+    assert ns["c20"] == pytest.approx(-0.02e6, rel=1e-8)
+    assert ns["c30"] == pytest.approx(0.004e6, rel=1e-8)
+    assert ns["rubber"].wave_speeds().shear == pytest.approx(np.sqrt(0.6e6 / 1150.0), rel=1e-9)
