@@ -190,10 +190,3 @@ def scratch_signal(ds: xr.Dataset, x0: float = 0.0) -> tuple[np.ndarray, np.ndar
     time, value = time[order], value[order]
     good = np.isfinite(value) & np.isfinite(time)
     return time[good], value[good], source
-
-
-def label_from_attrs(da: xr.DataArray, units: str | None = None) -> str:
-    """Axis label ``"long name (units)"`` from the attributes; ``units`` overrides the unit shown."""
-    name = da.attrs.get("long_name", da.name or "")
-    shown = units if units is not None else da.attrs.get("units", "")
-    return f"{name} ({shown})" if shown else str(name)

@@ -183,7 +183,6 @@ def collect(out_dir, write: bool = True) -> pd.DataFrame:
     With ``write``: DIR/sweep.csv, DIR/sweep.nc and DIR/fronts.csv (all fronts, with ``point``).
     """
     import json
-    from pathlib import Path
 
     from detachwave._version import __version__
 

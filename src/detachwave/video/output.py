@@ -14,13 +14,6 @@ FRONT_COLUMNS = ("front_id", "kind", "t_start", "t_end", "x_start", "x_end", "sp
                  "regime", "fit_degree", "fit_coefficients")
 
 
-def prepare_out_dir(out_dir, overwrite: bool) -> Path:
-    """Create ``out_dir`` under the rule of :mod:`detachwave.outdir` (a non-empty folder only with
-    ``overwrite``, and only one that detachwave wrote)."""
-    from detachwave.outdir import prepare
-    return prepare(out_dir, overwrite=overwrite, command="video").path
-
-
 def find_fronts(kymograph):
     """``(analysis, fronts table)`` from :func:`detachwave.analysis.analyze` on the sample-frame
     kymograph."""
