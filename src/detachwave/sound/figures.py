@@ -92,13 +92,15 @@ def plot_waveform_and_spectrogram(sound, fig=None):
     mesh = ax_s.pcolormesh(sound.time[0] * 1e3 + t * 1e3, f[keep], db, shading="auto", cmap="magma",
                            vmin=top - 80, vmax=top, rasterized=True)
     ax_s.set_yscale("log")
-    ax_s.set_ylim(max(F_MIN, float(f[keep][0])), F_MAX)
+    ax_s.set_ylim(F_MIN, F_MAX)
     for edge in AUDIBLE_BAND:
-        ax_s.axhline(edge, color="w", lw=0.9, ls="--")
+        ax_s.axhline(edge, color="0.6", lw=1.0, ls="--")
     ax_s.text(0.01, 0.02, "audible band 20 Hz–20 kHz: between the dashed lines", transform=ax_s.transAxes,
-              color="w", fontsize=7, va="bottom")
+              fontsize=7, va="bottom", bbox=dict(facecolor="w", edgecolor="none", alpha=0.8, pad=1.5))
     if sound.crossing_frequency:
         ax_s.axhline(sound.crossing_frequency, color="tab:cyan", lw=0.8, ls=":")
+        ax_s.text(0.99, sound.crossing_frequency, "front crossings $f_c$", transform=ax_s.get_yaxis_transform(),
+                  ha="right", va="bottom", fontsize=7, bbox=dict(facecolor="w", edgecolor="none", alpha=0.8, pad=1))
     ax_s.set_xlabel("time at the listener $t$ (ms)")
     ax_s.set_ylabel("frequency $f$ (Hz)")
     fig.colorbar(mesh, ax=ax_s, label="PSD (dB re (20 µPa)²/Hz)")
