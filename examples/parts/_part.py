@@ -22,7 +22,7 @@ except ImportError:                       # pragma: no cover - tomli_w is a deta
     tomli_w = None
 
 
-def options(description: str, **sizes: float) -> argparse.Namespace:
+def options(description: str, three_d: bool = False, **sizes: float) -> argparse.Namespace:
     """The scripts' command line; ``sizes`` (mm) become options such as ``--h-contact``."""
     p = argparse.ArgumentParser(description=description)
     for key, value in sizes.items():
@@ -31,6 +31,8 @@ def options(description: str, **sizes: float) -> argparse.Namespace:
     p.add_argument("-o", "--out", default=".", help="folder for the .msh and the .toml (created)")
     p.add_argument("--quick", action="store_true", help="coarse mesh and a short run (tests, CI)")
     p.add_argument("--gui", action="store_true", help="show the mesh in gmsh's window")
+    if three_d:
+        p.add_argument("--3d", dest="three_d", action="store_true", help="the 3D (hexahedral) variant")
     return p.parse_args()
 
 
@@ -80,7 +82,8 @@ def finish(gmsh, out: Path, name: str, config: dict, gui: bool = False) -> tuple
     gmsh.finalize()
     geometry = {"kind": "mesh", "mesh_file": msh.name, "mesh_units": "mm"}
     config = {**config, "geometry": {**geometry, **config.get("geometry", {})}}
-    toml.write_text(f"# {name}: written by examples/parts/{name}.py (gmsh {gmsh_version()})\n" + tomli_w.dumps(config))
+    script = Path(sys.argv[0]).name if sys.argv and sys.argv[0].endswith(".py") else "examples/parts"
+    toml.write_text(f"# {name}: written by {script} (gmsh {gmsh_version()})\n" + tomli_w.dumps(config))
     return msh, toml
 
 

@@ -6,7 +6,12 @@ apart) taper by a 7-degree draft, so that x increases along the whole lower boun
 flanks and the slab's underside between them): that chain is the ``contact`` group, every part
 of it may touch the substrate. Physical groups: ``contact``, ``anchor`` (the slab's top), ``body``.
 
-    python examples/parts/tread_block.py -o parts/tread [--quick]
+With ``--3d`` the same section, drawn in the (x, z) plane (z up), is extruded along y over
+``DEPTH`` into hexahedra (``extrude(..., recombine=True)``: a structured layer of hexes per
+quad), centred on y = 0 with an even number of layers, so that a line of contact nodes lies on
+y = 0 for the kymograph; the groups are the extruded faces.
+
+    python examples/parts/tread_block.py -o parts/tread [--quick] [--3d]
     detachwave run parts/tread/tread_block.toml -o parts/tread/run
     detachwave analyze parts/tread/run/result.nc -o parts/tread/analysis
 """
@@ -21,6 +26,7 @@ from _part import finish, generate, options, size_field, start  # noqa: E402
 
 WIDTH, SLAB, RIDGE_H, RIDGE_W, PITCH, N_RIDGES = 24.0, 5.0, 2.5, 3.0, 7.0, 3      # mm
 DRAFT = math.radians(7.0)
+DEPTH = 4.0                                                                    # mm, --3d: extent along y
 SIZES = {"h_contact": 0.2, "h_far": 0.5}                                       # mm
 QUICK = {"h_contact": 0.5, "h_far": 1.0}
 RUN = {"loading": {"indentation_depth": 0.3e-3, "indentation_time": 1.0e-3, "hold_time": 1.0e-3,
@@ -41,26 +47,44 @@ def outline() -> list[tuple[float, float]]:
     return points + [(half, RIDGE_H), (half, RIDGE_H + SLAB), (-half, RIDGE_H + SLAB)]
 
 
-def build(out: Path, h_contact: float, h_far: float, run: dict | None = None, gui=False):
-    gmsh = start("tread_block")
+def build(out: Path, h_contact: float, h_far: float, run: dict | None = None, gui=False, three_d: bool = False):
+    name = "tread_block_3d" if three_d else "tread_block"
+    gmsh = start(name)
     geo = gmsh.model.geo
-    pts = [geo.addPoint(x, y, 0) for x, y in outline()]
+    if three_d:                                 # the section in the (x, z) plane at y = -DEPTH/2
+        pts = [geo.addPoint(x, -DEPTH / 2, z) for x, z in outline()]
+    else:
+        pts = [geo.addPoint(x, y, 0) for x, y in outline()]
     lines = [geo.addLine(pts[i], pts[(i + 1) % len(pts)]) for i in range(len(pts))]
     surface = geo.addPlaneSurface([geo.addCurveLoop(lines)])
-    geo.synchronize()
     n_lower = len(pts) - 3                      # lines along the lower boundary
-    gmsh.model.addPhysicalGroup(1, lines[:n_lower], name="contact")
-    gmsh.model.addPhysicalGroup(1, [lines[n_lower + 1]], name="anchor")      # the slab's top
-    gmsh.model.addPhysicalGroup(2, [surface], name="body")
-    size_field(gmsh, f"Min({h_far}, {h_contact} + 0.2 * y)")      # fine at the ridge tips, coarser up
-    generate(gmsh, 2)
+    up = "z" if three_d else "y"
+    if three_d:
+        layers = 2 * max(1, round(DEPTH / (2 * h_far)))
+        out_tags = geo.extrude([(2, surface)], 0, DEPTH, 0, numElements=[layers], recombine=True)
+        geo.synchronize()
+        volume = [t for d, t in out_tags if d == 3]
+        sides = [t for d, t in out_tags if d == 2][1:]          # after the far face: one per line, in order
+        gmsh.model.addPhysicalGroup(2, sides[:n_lower], name="contact")
+        gmsh.model.addPhysicalGroup(2, [sides[n_lower + 1]], name="anchor")
+        gmsh.model.addPhysicalGroup(3, volume, name="body")
+    else:
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, lines[:n_lower], name="contact")
+        gmsh.model.addPhysicalGroup(1, [lines[n_lower + 1]], name="anchor")      # the slab's top
+        gmsh.model.addPhysicalGroup(2, [surface], name="body")
+    size_field(gmsh, f"Min({h_far}, {h_contact} + 0.2 * {up})")      # fine at the ridge tips, coarser up
+    generate(gmsh, 3 if three_d else 2)
     config = {"geometry": {"element_size_contact": h_contact * 1e-3}, **(run or RUN)}
-    return finish(gmsh, Path(out), "tread_block", config, gui)
+    if three_d:
+        config["output"] = {**config.get("output", {}), "contact_map_interval": 0.0}
+    return finish(gmsh, Path(out), name, config, gui)
 
 
 if __name__ == "__main__":
-    args = options(__doc__.splitlines()[0], **SIZES)
+    args = options(__doc__.splitlines()[0], three_d=True, **SIZES)
     sizes = {k: getattr(args, k) if getattr(args, k) is not None else (QUICK if args.quick else SIZES)[k]
              for k in SIZES}
-    msh, toml = build(Path(args.out), **sizes, run=QUICK_RUN if args.quick else RUN, gui=args.gui)
+    msh, toml = build(Path(args.out), **sizes, run=QUICK_RUN if args.quick else RUN, gui=args.gui,
+                      three_d=args.three_d)
     print(f"wrote {msh} and {toml}")

@@ -10,6 +10,10 @@ and written by meshio.
 """
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -294,3 +298,176 @@ def test_bad_mesh_files_exit_2_through_the_cli(case, disk, tmp_path, capsys):
     paragraph = " ".join(line.strip() for line in err.strip().splitlines())
     assert ("part." in paragraph or "mesh_units" in paragraph) and "Traceback" not in err
     assert not (tmp_path / "run").exists()
+
+
+# ---------------------------------------------------------------------------------------------- Hertz
+HERTZ = ["loading.indentation_depth=1e-4", "loading.indentation_time=2e-3", "loading.hold_time=1.5e-3",
+         "loading.sliding_velocity=0", "contact.static_friction=0", "contact.kinetic_friction=0",
+         "output.frame_interval=1e-5"]
+BUILTIN = ["geometry.element_size_far=1e-3", "geometry.fine_zone_width=0.006"]
+
+
+def indentation(config):
+    """Frictionless indentation by 0.1 mm, damped hold (as tests/core/test_full_half_disk.py):
+    (P' (N/m, the contact load averaged over the last 0.2 ms), Hertz b from P', b from the gap of
+    the first open node (m), the displacements at the end)."""
+    from detachwave.kernels import step as K
+    from detachwave.run.setup import build
+    from hertz_fit import half_widths
+    setup = build(config)
+    ig = setup.integrator
+    ig.advance_to(setup.schedule.end - 2e-4)
+    fn = []
+    for _ in range(10):
+        ig.advance_to(ig.time + 2e-5)
+        fn.append(ig.acc[K.A_FN])
+    P = float(np.mean(fn))
+    b_hertz, b_gap, _ = half_widths(setup, P)
+    return P, b_hertz, b_gap, ig.u.copy()
+
+
+def gmsh_or_skip():
+    try:
+        import gmsh  # noqa: F401
+    except (ImportError, OSError) as err:        # OSError: libgmsh's system libraries (libGLU, libXcursor...)
+        pytest.skip(f"gmsh cannot be imported here ({type(err).__name__}: {err}); the example parts need it "
+                    "(pip install gmsh)")
+
+
+PARTS = Path(__file__).resolve().parents[2] / "examples" / "parts"
+
+
+def make_part(script: str, out, *args) -> tuple[Path, Path]:
+    """Run examples/parts/<script>.py as a user does; return (the .msh, the .toml)."""
+    gmsh_or_skip()
+    done = subprocess.run([sys.executable, str(PARTS / f"{script}.py"), "-o", str(out), *args],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    name = script + ("_3d" if "--3d" in args else "")
+    return Path(out) / f"{name}.msh", Path(out) / f"{name}.toml"
+
+
+def _hertz_case(h, tmp_path):
+    """(built-in, the built-in written as .msh and read back, the gmsh-made mesh, the gmsh mesh as
+    .inp) at contact element size h (m), the same size field (h over |x| <= 3 mm, 1 mm far)."""
+    builtin = detachwave.load_config(overrides=HERTZ + BUILTIN + [f"geometry.element_size_contact={h}"])
+    disk = half_disk(R, h, 1e-3, 0.006, 1.15)
+    meshio.write(tmp_path / "builtin.msh", I.to_meshio_groups(disk), file_format="gmsh22", binary=False)
+    written = mesh_config(tmp_path / "builtin.msh", *HERTZ, f"geometry.element_size_contact={h}")
+    msh, toml = make_part("half_disk", tmp_path / "gmsh", "--h-contact", str(h * 1e3), "--h-far", "1",
+                          "--fine-zone", "6")
+    made = detachwave.load_config(toml, overrides=HERTZ)
+    m = meshio.read(msh)
+    m.point_sets, m.cell_sets = I.named_node_sets(m), {}         # the groups as *NSET (see named_node_sets)
+    meshio.write(tmp_path / "gmsh.inp", m)
+    as_inp = detachwave.load_config(toml, overrides=HERTZ + [f'geometry.mesh_file="{tmp_path / "gmsh.inp"}"'])
+    return builtin, written, made, as_inp
+
+
+def _check_hertz(h, tmp_path):
+    builtin, written, made, as_inp = _hertz_case(h, tmp_path)
+    P0, bh0, bg0, u0 = indentation(builtin)
+    P1, bh1, bg1, u1 = indentation(written)
+    assert np.array_equal(u1, u0) and P1 == P0                  # the same arrays: the same run, bit for bit
+    from detachwave.mesh.body import build_body
+    a, b = build_body(made.geometry), build_body(as_inp.geometry)
+    assert np.array_equal(a.mesh.nodes, b.mesh.nodes) and np.array_equal(a.mesh.elements, b.mesh.elements)
+    assert np.array_equal(a.contact, b.contact) and np.array_equal(a.anchor, b.anchor) and a.tracked == b.tracked
+    P2, bh2, bg2, u2 = indentation(made)
+    P3, bh3, bg3, u3 = indentation(as_inp)
+    assert np.array_equal(u3, u2)                                # .inp of the gmsh mesh: the same run
+    assert bh2 == pytest.approx(bh0, rel=0.01) and bg2 == pytest.approx(bg0, rel=0.01)
+    assert bg2 == pytest.approx(bh2, rel=0.04)                   # and Hertz itself, as the built-in's tests
+    return (bh0, bg0), (bh2, bg2)
+
+
+def test_gmsh_half_disk_hertz_coarse(tmp_path):
+    """h = 0.4 mm: the gmsh-made half-disk's Hertz half-width (from the load and from the gap)
+    within 1 % of the built-in O-grid's at the same contact size (measured +0.27 % and +0.20 %:
+    P' differs by +0.5 %, b ~ sqrt(P')); the built-in mesh written by meshio and the gmsh mesh
+    written as Abaqus .inp give the same runs bit for bit."""
+    _check_hertz(4e-4, tmp_path)
+
+
+@pytest.mark.slow
+def test_gmsh_half_disk_hertz(tmp_path):
+    """h = 0.1 mm (11 elements across b): within 1 % (measured b from the load +0.04 %, from the
+    gap +0.60 %; the gap fit of one node's ~1 um gap is what varies, see test_full_half_disk). ~40 s."""
+    _check_hertz(1e-4, tmp_path)
+
+
+# ---------------------------------------------------------------------------------------------- example parts
+def _run_and_analyze(toml, out):
+    """`detachwave run` (with its analysis) and `detachwave analyze`, in process; the result."""
+    from detachwave.cli import main
+    assert main(["run", str(toml), "-o", str(out / "run")]) == 0
+    assert main(["analyze", str(out / "run" / "result.nc"), "-o", str(out / "analysis")]) == 0
+    assert (out / "analysis" / "summary.json").exists() and (out / "run" / "fronts.csv").exists()
+    import xarray as xr
+    return xr.load_dataset(out / "run" / "result.nc")
+
+
+def _check_run(ds, mu_s):
+    """Completed, energy balanced, Coulomb: |F_t| <= mu_s F_n (every node's friction is)."""
+    assert ds.attrs["termination"] == "completed"
+    work = max(np.abs(ds.ALLWK.values).max(), (ds.ALLIE + ds.ALLKE).values.max())
+    assert np.abs(ds.ETOTAL.values).max() <= 0.02 * work
+    fn, ft = ds.normal_force.values, np.abs(ds.tangential_force.values)
+    assert fn.max() > 0 and np.all(ft <= mu_s * fn * (1 + 1e-6) + 1e-9 * fn.max())
+
+
+def test_example_half_disk_mesh(tmp_path):
+    """The quick gmsh half-disk: Q4 only, the arc's nodes on the circle, the diameter on y = R, a
+    node at the lowest point (the tracked one), area within the inscribed polygons' deficit."""
+    msh, toml = make_part("half_disk", tmp_path, "--quick")
+    imp = I.read_mesh(msh, units="mm")
+    X = imp.mesh.nodes
+    assert np.allclose(np.hypot(X[imp.contact, 0], X[imp.contact, 1] - R), R, rtol=0, atol=1e-12)
+    assert np.allclose(X[imp.anchor, 1], R, atol=1e-12) and np.ptp(X[imp.anchor, 0]) == pytest.approx(2 * R)
+    assert np.allclose(X[imp.tracked], 0.0, atol=1e-15) and imp.report.shift == 0.0
+    x = X[imp.mesh.elements]
+    area = 0.5 * np.sum(x[..., 0] * np.roll(x[..., 1], -1, axis=1) - np.roll(x[..., 0], -1, axis=1) * x[..., 1])
+    seg = np.diff(np.arctan2(X[imp.contact, 0], R - X[imp.contact, 1]))
+    assert area == pytest.approx(0.5 * np.pi * R ** 2 - np.sum(0.5 * R ** 2 * (seg - np.sin(seg))), rel=1e-9)
+    assert imp.report.min_scaled_jacobian > 0.5 and imp.report.reoriented == 0
+
+
+def test_example_tread_block_mesh(tmp_path):
+    """The tread block: the contact nodes on y = 0 are exactly the three ridge tips (3 mm wide, 7 mm
+    apart), the contact chain runs from x = -12 to 12 mm, the anchor is the slab's top (y = 7.5 mm)."""
+    msh, _ = make_part("tread_block", tmp_path, "--quick")
+    imp = I.read_mesh(msh, units="mm")
+    X = imp.mesh.nodes * 1e3
+    on = imp.contact[np.abs(X[imp.contact, 1]) < 1e-9]
+    for c in (-7.0, 0.0, 7.0):
+        near = X[on, 0][np.abs(X[on, 0] - c) < 3.5]
+        assert near.min() == pytest.approx(c - 1.5, abs=1e-9) and near.max() == pytest.approx(c + 1.5, abs=1e-9)
+    assert X[imp.contact[[0, -1]], 0].tolist() == pytest.approx([-12.0, 12.0])
+    assert np.allclose(X[imp.anchor, 1], 7.5) and np.ptp(X[imp.anchor, 0]) == pytest.approx(24.0)
+    assert abs(X[imp.tracked, 0]) < 0.6 and X[imp.tracked, 1] == 0.0
+    assert imp.report.min_scaled_jacobian > 0.3
+
+
+def test_example_wiper_lip_mesh(tmp_path):
+    """The wiper lip: its lowest point (0, 0) is a node, tracked; the contact chain is the tip's
+    arc (radius 0.1 mm about (0, 0.1 mm)) and the straight flanks up to y = 5.5 mm."""
+    msh, _ = make_part("wiper_lip", tmp_path, "--quick")
+    imp = I.read_mesh(msh, units="mm")
+    X = imp.mesh.nodes * 1e3
+    assert X[imp.tracked].tolist() == pytest.approx([0.0, 0.0], abs=1e-12)
+    c = X[imp.contact]
+    tip = c[c[:, 1] < 0.1]
+    assert np.allclose(np.hypot(tip[:, 0], tip[:, 1] - 0.1), 0.1, atol=1e-9)
+    assert c[:, 1].max() == pytest.approx(5.5) and np.allclose(X[imp.anchor, 1], 9.0)
+    assert imp.report.min_scaled_jacobian > 0.15
+
+
+@pytest.mark.parametrize("part", ["half_disk", "tread_block", "wiper_lip"])
+def test_example_parts_run_and_analyze(part, tmp_path):
+    """Each example part in its quick form through `detachwave run` and `detachwave analyze`:
+    it completes, energy balanced within 2 % of the work (measured 0.07-0.3 %), the friction force
+    within the Coulomb bound mu_s F_n."""
+    _, toml = make_part(part, tmp_path, "--quick")
+    ds = _run_and_analyze(toml, tmp_path)
+    _check_run(ds, 1.5)
+    assert ds.attrs["n_elements"] == I.read_mesh(tmp_path / f"{part}.msh", units="mm").mesh.n_elements

@@ -251,6 +251,20 @@ def boundary_facets(elements: np.ndarray) -> np.ndarray:
     return facets[np.sort(first[count == 1])]
 
 
+def named_node_sets(m) -> dict[str, np.ndarray]:
+    """{name: sorted unique node ids (the meshio.Mesh's numbering)} of every physical group, cell
+    set, node set and integer point/cell-data mask of ``m``: what the roles are looked up in.
+
+    To write a gmsh file as Abaqus .inp with its groups kept as ``*NSET`` (meshio writes a group of
+    several curves as repeated ``*ELSET`` of one name, of which its reader keeps the last)::
+
+        m = meshio.read("part.msh")
+        m.point_sets, m.cell_sets = named_node_sets(m), {}
+        meshio.write("part.inp", m)
+    """
+    return _named_sets(m)
+
+
 def _named_sets(m) -> dict[str, np.ndarray]:
     """{name: sorted unique node ids (file numbering)} of every physical group / cell set / node set."""
     parts: dict[str, list] = {}
