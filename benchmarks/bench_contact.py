@@ -24,6 +24,9 @@ def self_contact_cost(overrides, repeats=7, steps=2000) -> dict:
     from detachwave.kernels.self_contact import SelfContact
     from detachwave.run.setup import build
 
+    from detachwave.kernels import configure_threading
+
+    configure_threading()                   # before numba launches its threads
     numba.set_num_threads(1)
     config = dw.load_config(overrides=["geometry.kind=half_disk_cap", *overrides])
     setup = build(config)

@@ -19,17 +19,20 @@ import detachwave.run.bench as q4_bench
 def _case(n_elements: int, threads: int):
     import numba
 
-    from detachwave.integrate.explicit3d import Explicit3D
+    from detachwave.integrate.explicit import Explicit
     from detachwave.material import NeoHookean
     from detachwave.mesh.generate3d import block3d
     from detachwave.model import build_model
 
+    from detachwave.kernels import configure_threading
+
+    configure_threading()                   # before numba launches its threads
     numba.set_num_threads(threads)
     n = max(2, int(round((n_elements / 4.0) ** (1.0 / 3.0))))        # 4n x n x n block
     h = 0.01 / n
     mesh = block3d(4 * n * h, n * h, n * h, h)
     model = build_model(mesh, NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0))
-    ig = Explicit3D(model, 0.9 * model.stable_time_step(0.06), serial=threads == 1)
+    ig = Explicit(model, 0.9 * model.stable_time_step(0.06), serial=threads == 1)
     X = mesh.nodes - mesh.nodes.mean(axis=0)
     ig.v[:, 2] = 0.1 * np.exp(-np.sum(X ** 2, axis=1) / 0.002 ** 2)
     ig.vn[:] = ig.v

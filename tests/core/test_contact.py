@@ -28,10 +28,10 @@ def compiled_contact(y_now, vx, vy, vs, m, dt, mu_s, mu_k, decay, k_pen):
     par = np.zeros(K.N_PAR)
     par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = mu_s, mu_k, decay
     par[K.P_PENALTY] = 1.0 if k_pen > 0 else 0.0
-    status, f_n, f_t, acc = np.zeros(1, np.int64), np.zeros(1), np.zeros(1), np.zeros(K.N_ACC)
+    status, f_n, f_t, acc = np.zeros(1, np.int64), np.zeros(1), np.zeros((1, 1)), np.zeros(K.N_ACC)
     K._contact(X, u, v, vn, np.array([m]), np.array([0]), np.array([k_pen]), par, vs, vs, dt, dt, dt,
                status, f_n, f_t, acc)
-    return vn[0, 0], vn[0, 1], int(status[0]), f_n[0], f_t[0]
+    return vn[0, 0], vn[0, 1], int(status[0]), f_n[0], f_t[0, 0]
 
 
 def rule_cases(decay):
@@ -178,7 +178,7 @@ def block_on_plane(gx, V0, mu_s, mu_k, decay, t_end):
     beta = 0.2 * model.length.min() / model.dilatational_speed
     ig = Explicit(model, 0.9 * model.stable_time_step(0.06, beta),
                   contact=ContactSpec(mesh.boundary("bottom"), mu_s, mu_k, decay),
-                  bulk_viscosity=(0.06, 1.2), damping=3e5, damping_until=SETTLE, stiffness_damping=beta)
+                  bulk_viscosity=(0.06, 1.2), damping=3e5, damping_until=SETTLE, stiffness_damping_time=beta)
     ig.f_ext[:, 1] = -model.mass * G
     ig.advance_to(SETTLE)
     assert np.all(ig.status == 1)

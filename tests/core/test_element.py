@@ -5,7 +5,7 @@ import numba
 import numpy as np
 import pytest
 
-from detachwave.kernels import q4
+from detachwave.kernels import blocks, elements, q4
 from detachwave.kernels import reference as ref
 from detachwave.mesh.generate import block
 from detachwave.model import build_model, lumped_mass_q4
@@ -25,19 +25,18 @@ def compiled_with_viscous(model, u, v, b1=B1, b2=B2, beta=BETA, parallel=True, d
     m, mat = model, model.material
     ne, nn = m.mesh.n_elements, m.mesh.n_nodes
     f = np.zeros((nn, 2))
-    fe, J, e_work = np.zeros((8, ne)), np.zeros(ne), np.zeros(ne)
-    state = q4.vis_state(ne) if vis is None else q4.vis_from_rows(vis)
+    fe, J = np.zeros((ne, 8)), np.zeros(ne)
+    state = elements.vis_state(ne, 2) if vis is None else elements.vis_from_rows(vis)
     es, eh, vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
     conn, geo = q4.pack(m.mesh.elements, m.B, m.gamma, m.area, m.k_hg, m.length)
     args = (u, v, conn, geo, mat.shear_modulus, mat.bulk_modulus, mat.density, mat.wave_speeds().longitudinal,
             b1, b2, beta, dt, True)
     if parallel:
-        q4.element_forces(*args, fe, state, e_work, J, es, eh, vd)
-        q4.gather_q4(fe, m.node_ptr, m.node_slot, f)
-        work = float(np.sum(e_work))
+        work, _ = elements.element_forces(*args, fe, state, J, es, eh, vd, *elements.no_prony(), dt)
+        elements.gather(fe, m.node_ptr, m.node_slot, f)
     else:
-        work = q4.element_forces_scatter(*args, f, state, e_work, J, es, eh, vd)
-    return f, J, es, eh, vd / dt, work, q4.vis_rows(state, ne)
+        work, _ = elements.element_forces_scatter(*args, f, state, J, es, eh, vd, *elements.no_prony(), dt)
+    return f, J, es, eh, vd / dt, work, elements.vis_rows(state, ne, 2)
 
 
 def random_state(model, seed=3, du=0.1, dv=1.0):
@@ -214,7 +213,7 @@ def test_booked_viscous_work_is_that_of_the_viscous_nodal_forces(model):
         assert np.all(power >= 0.0)
         np.testing.assert_allclose(work, power.sum(), rtol=1e-11)
         *_, work2, vis2 = compiled_with_viscous(model, u, v, parallel=parallel, vis=vis)
-        # the kept stress is float32 (q4.VIS_DTYPE): its rounding, 6e-8 relative, bounds the error
+        # the kept stress (blocks.VIS_DTYPE; float32 once): its rounding bounds the error
         np.testing.assert_allclose(work2, 2.0 * power.sum(), rtol=1e-7)
         np.testing.assert_array_equal(vis2, vis)
         f0, *_, work0, vis0 = compiled_with_viscous(model, u, v, b1=0.0, b2=0.0, beta=0.0, parallel=parallel)
@@ -235,8 +234,8 @@ def test_branch_free_cube_root_is_exact_to_round_off_where_it_is_used():
     Bound: after two Newton steps the truncation error is < (2e-9)^2 (negligible); what is left is
     the rounding of the last step y (4 - J y^3) / 3, at most eight operations of <= 0.5 ulp each:
     4 ulp. Measured 2.1 ulp (Python and compiled, with and without FMA contraction)."""
-    J = 1.0 + np.linspace(-q4.CBRT_RANGE, q4.CBRT_RANGE, 100_001)[1:-1][::97]
-    y_python = np.array([q4.inv_cbrt_poly.py_func(j) for j in J])
+    J = 1.0 + np.linspace(-blocks.CBRT_RANGE, blocks.CBRT_RANGE, 100_001)[1:-1][::97]
+    y_python = np.array([blocks.inv_cbrt_poly.py_func(j) for j in J])
     y_compiled = _inv_cbrt_poly_compiled(J)
     assert _ulps_from_exact_inverse_cube_root(y_python, J).max() <= 4.0
     assert _ulps_from_exact_inverse_cube_root(y_compiled, J).max() <= 4.0
@@ -246,7 +245,7 @@ def test_branch_free_cube_root_is_exact_to_round_off_where_it_is_used():
 def _inv_cbrt_poly_compiled(J):
     out = np.empty_like(J)
     for i in range(J.shape[0]):
-        out[i] = q4.inv_cbrt_poly(J[i])
+        out[i] = blocks.inv_cbrt_poly(J[i])
     return out
 
 
@@ -261,8 +260,8 @@ def test_elements_outside_the_cube_root_range_and_inverted_ones_follow_the_twin(
     u[invert[0]] = 2.5 * (X[invert[2]] - X[invert[0]])         # node 0 pushed past node 2: J < 0
     f, J, es, eh, pv, work, vis = compiled_with_viscous(model, u, v, parallel=False)
     f_ref, J_ref, es_ref, eh_ref, pv_ref = ref.internal_forces(model, u, v, B1, B2, BETA)
-    assert np.any((J > 0) & (np.abs(J - 1) >= q4.CBRT_RANGE)) and np.any(J <= 0)
-    assert conn.shape[0] < q4.NB                                # all in one block
+    assert np.any((J > 0) & (np.abs(J - 1) >= blocks.CBRT_RANGE)) and np.any(J <= 0)
+    assert conn.shape[0] < blocks.NB                                # all in one block
     assert np.allclose(J, J_ref, rtol=1e-12, atol=1e-14)
     assert np.abs(f - f_ref).max() <= 1e-12 * np.abs(f_ref).max()
     assert np.allclose(es, es_ref, rtol=1e-11, atol=1e-12 * es_ref.max())

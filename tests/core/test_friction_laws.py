@@ -21,7 +21,6 @@ from scipy.optimize import brentq
 
 from detachwave.kernels import friction as F
 from detachwave.kernels import step as K
-from detachwave.kernels import step3d as K3
 
 MU_S, MU_K, DC = 0.6, 0.4, 1.0e-4      # 1, 1, m
 M, N = 1.0e-3, 1.0                     # kg(/m), N(/m)
@@ -44,7 +43,6 @@ def sdof(par, dim, force, V0, dt, t_end, vs=0.0, hold_x=False, fr=None):
     the plane with velocity V0 (dim - 1,) (v_{-1/2} = V0 - dt/2 a_0 with a_0 the slipping
     acceleration at mu_s: second-order start). ``hold_x``: the node's tangential velocity is set
     to 0 before every step (it is held; the substrate slides under it at ``vs``)."""
-    kern = K if dim == 2 else K3
     X = np.zeros((1, dim))
     u = np.zeros((1, dim))
     v = np.zeros((1, dim))
@@ -52,7 +50,7 @@ def sdof(par, dim, force, V0, dt, t_end, vs=0.0, hold_x=False, fr=None):
     mass = np.array([M])
     cand, k_pen = np.array([0]), np.zeros(1)
     status, f_n = np.zeros(1, np.int64), np.zeros(1)
-    f_t = np.zeros(1) if dim == 2 else np.zeros((1, 2))
+    f_t = np.zeros((1, dim - 1))
     acc = np.zeros(K.N_ACC)
     fr = np.zeros((1, F.N_STATE)) if fr is None else fr
     T0, N0 = force(0.0)
@@ -70,7 +68,7 @@ def sdof(par, dim, force, V0, dt, t_end, vs=0.0, hold_x=False, fr=None):
             v[0, :dim - 1] = 0.0
         vn[0, :dim - 1] = v[0, :dim - 1] + dt * np.asarray(T) / M
         vn[0, dim - 1] = v[0, dim - 1] - dt * Nn / M
-        kern.contact_with_state(X, u, v, vn, mass, cand, k_pen, par, vs, vs, dt, dt, dt, status, f_n, f_t, acc, fr)
+        K.contact_with_state(X, u, v, vn, mass, cand, k_pen, par, vs, vs, dt, dt, dt, status, f_n, f_t, acc, fr)
         u += dt * vn
         v[:] = vn
         t += dt
@@ -297,7 +295,6 @@ def _rigid_slide(V0, mu_s, mu_k, d_c, t):
 
 def _block(dim, law, d_c, **spec):
     from detachwave.integrate.explicit import ContactSpec, Explicit
-    from detachwave.integrate.explicit3d import Explicit3D
     from detachwave.material.neo_hookean import NeoHookean
     from detachwave.mesh.generate import block
     from detachwave.mesh.generate3d import block3d
@@ -314,9 +311,9 @@ def _block(dim, law, d_c, **spec):
     beta = 0.2 * model.length.min() / model.dilatational_speed
     contact = ContactSpec(mesh.boundary("bottom"), 0.8, 0.5, 0.0, friction_law=law, slip_weakening_distance=d_c,
                           **spec)
-    cls = Explicit if dim == 2 else Explicit3D
+    cls = Explicit
     ig = cls(model, 0.9 * model.stable_time_step(0.06, beta), contact=contact, bulk_viscosity=(0.06, 1.2),
-             damping=3e5, damping_until=SETTLE, stiffness_damping=beta)
+             damping=3e5, damping_until=SETTLE, stiffness_damping_time=beta)
     ig.f_ext[:, dim - 1] = -model.mass * G
     ig.advance_to(SETTLE)
     assert np.all(ig.status == 1)

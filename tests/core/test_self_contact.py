@@ -60,7 +60,7 @@ def compress_slot(self_contact: bool, squeeze=1.0e-3, T=2.0e-3, every=1):
     sc = SC.SelfContact(mesh.nodes, mesh.elements, model.mass, dt_el, exclude=np.concatenate([top, bottom]),
                         enabled=self_contact)
     dt = 0.9 * dt_el / np.sqrt(1.0 + sc.ratio)
-    ig = Explicit(model, dt, presc, None, stiffness_damping=beta)
+    ig = Explicit(model, dt, presc, None, stiffness_damping_time=beta)
     ig.set_self_contact(sc)
     lower, upper = slot_faces(mesh)
     worst = -np.inf
@@ -176,7 +176,7 @@ def hertz_two_cylinders(squeeze=1.0e-4, gap=1e-5):
              + Prescribed.of(far_lo, 0, 0.0) + Prescribed.of(far_lo, 1, 0.0))
     sc = SC.SelfContact(mesh.nodes, mesh.elements, model.mass, dt_el, exclude=np.concatenate([far_up, far_lo]))
     ig = Explicit(model, 0.9 * dt_el / np.sqrt(1 + sc.ratio), presc, None, damping=6000.0,
-                  damping_until=T + hold, stiffness_damping=beta)
+                  damping_until=T + hold, stiffness_damping_time=beta)
     ig.set_self_contact(sc)
     ig.advance_to(T + hold)
     f = np.zeros_like(ig.u)
@@ -207,13 +207,13 @@ def test_kymograph_sees_the_lowest_surface_point_where_the_surface_folds():
     """The sampled surface folds back (x not monotone along it): P0 (-3, 0.4) -> P1 (1, 0.4) ->
     P2 (-1, 0.1) -> P3 (3, 0) mm, P3 in contact. Each kymograph x takes the lowest branch (the one
     seen through the substrate): contact and gap from the linear interpolation on that segment."""
-    from detachwave.kernels.surface import sample_surface
+    from detachwave.kernels.surface import sample_line
 
     X = 1e-3 * np.array([[-3.0, 0.4], [1.0, 0.4], [-1.0, 0.1], [3.0, 0.0]])
     status = np.array([0, 0, 0, 1])
     grid = 1e-3 * np.array([-2.5, -0.5, 0.0, 0.5, 2.0])
     contact, gap = np.zeros(grid.size), np.zeros(grid.size)
-    sample_surface(X, np.zeros_like(X), status, np.arange(4), grid, 0.0, contact, gap)
+    sample_line(X, np.zeros_like(X), status, np.arange(4), grid, 0.0, contact, gap)
     # x = -2.5: only the upper branch P0-P1 covers it (0.4 mm, open)
     assert contact[0] == 0.0 and gap[0] == pytest.approx(0.4e-3, rel=1e-12)
     for k, xg in enumerate(grid[1:4], start=1):     # the lowest branch P2-P3

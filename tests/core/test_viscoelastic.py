@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from detachwave.integrate.explicit import Explicit, Prescribed
-from detachwave.kernels import h8, q4
+from detachwave.kernels import blocks, elements, h8, q4
 from detachwave.kernels import reference as ref
 from detachwave.kernels import viscoelastic as ve
 from detachwave.material import NeoHookean
@@ -54,11 +54,11 @@ def _q4_call(m, u, v, st, vis, ppar, dt, parallel=False, b=(0.06, 1.2), beta=1e-
     J, ew, es, eh, evd = np.zeros(ne), np.zeros(ne), np.zeros(ne), np.zeros(ne), np.zeros(ne)
     args = (u, v, conn, geo, MU, KB, MAT.density, CD, b[0], b[1], beta, dt, True)
     if parallel:
-        fe = np.zeros((8, ne))
-        q4.element_forces_prony(*args, fe, vis, ew, J, es, eh, evd, st, ppar, dt)
-        q4.gather_q4(fe, m.node_ptr, m.node_slot, f)
+        fe = np.zeros((ne, 8))
+        elements.element_forces(*args, fe, vis, J, es, eh, evd, st, ppar, dt)
+        elements.gather(fe, m.node_ptr, m.node_slot, f)
     else:
-        q4.element_forces_scatter_prony(*args, f, vis, ew, J, es, eh, evd, st, ppar, dt)
+        elements.element_forces_scatter(*args, f, vis, J, es, eh, evd, st, ppar, dt)
     return f, J
 
 
@@ -74,7 +74,7 @@ def test_q4_kernel_matches_numpy_twin_over_steps(ppar):
     nt, nc = ppar.shape[1], ve.n_components(2, ppar)
     assert nc == (5 if ppar[1].any() else 4)
     st, st_par = ve.state(ne, nc, nt), ve.state(ne, nc, nt)
-    vis, vis_par = q4.vis_state(ne), q4.vis_state(ne)
+    vis, vis_par = elements.vis_state(ne, 2), elements.vis_state(ne, 2)
     rows = ve.rows(st, ne, nc, nt)
     rng = np.random.default_rng(0)
     h = np.sqrt(m.area.mean())
@@ -92,7 +92,7 @@ def test_q4_kernel_matches_numpy_twin_over_steps(ppar):
         assert np.array_equal(f, f_par) and np.array_equal(st, st_par)
         got = ve.rows(st, ne, nc, nt)
         assert np.abs(got - rows).max() <= 1e-12 * np.abs(rows).max()
-    assert np.ptp(J) > 0.3 and np.abs(J - 1).max() > q4.CBRT_RANGE
+    assert np.ptp(J) > 0.3 and np.abs(J - 1).max() > blocks.CBRT_RANGE
     assert np.abs(rows[:, -1]).max() > 0
 
 
@@ -104,7 +104,7 @@ def test_zero_weights_give_the_elastic_forces():
     rng = np.random.default_rng(1)
     u = 0.05 * np.sqrt(m.area.mean()) * rng.standard_normal((nn, 2))
     v = rng.standard_normal((nn, 2))
-    f, _ = _q4_call(m, u, v, ve.state(ne, ve.n_components(2, zero), 1), q4.vis_state(ne), zero, 1e-6)
+    f, _ = _q4_call(m, u, v, ve.state(ne, ve.n_components(2, zero), 1), elements.vis_state(ne, 2), zero, 1e-6)
     f_el, *_ = ref.internal_forces(m, u, v, 0.06, 1.2, 1e-7)
     assert np.abs(f - f_el).max() <= 1e-12 * np.abs(f_el).max()
 
@@ -116,7 +116,7 @@ def test_h8_kernel_matches_numpy_twin_over_steps(ppar):
     nt, nc = ppar.shape[1], ve.n_components(3, ppar)
     conn, geo = h8.pack(m.mesh.elements, m.B, m.hX, m.volume, m.k_hg, m.length)
     st, st_par = ve.state(ne, nc, nt), ve.state(ne, nc, nt)
-    vis, vis_par = h8.vis_state(ne), h8.vis_state(ne)
+    vis, vis_par = elements.vis_state(ne, 3), elements.vis_state(ne, 3)
     rows = ve.rows(st, ne, nc, nt)
     rng = np.random.default_rng(0)
     dt = 2e-6
@@ -126,19 +126,19 @@ def test_h8_kernel_matches_numpy_twin_over_steps(ppar):
         J, es, eh, evd = np.ones(ne), np.zeros(ne), np.zeros(ne), np.zeros(ne)
         args = (u, v, conn, geo, MU, KB, MAT.density, m.dilatational_speed, 0.06, 1.2, 1e-7, dt, True)
         f = np.zeros((nn, 3))
-        prev = h8.vis_rows(vis, ne)
-        work, _ = h8.element_forces_scatter_prony(*args, f, vis, J, es, eh, evd, st, ppar, dt)
+        prev = elements.vis_rows(vis, ne, 3)
+        work, _ = elements.element_forces_scatter(*args, f, vis, J, es, eh, evd, st, ppar, dt)
         # the booked work (V + V_prev) : L + (d + d_prev) . w from the kept states, independently;
         # also on the elements redone with the exact cube root (|J - 1| >= 0.25)
-        new = h8.vis_rows(vis, ne)
+        new = elements.vis_rows(vis, ne, 3)
         L = np.einsum("eai,eja->eij", v[m.mesh.elements], m.B).reshape(ne, 9)
         gam = h8.HG[None] - np.einsum("ecj,eja->eca", m.hX, m.B)
         w = np.einsum("eca,eai->eci", gam, v[m.mesh.elements]).reshape(ne, 12)
         booked = np.sum((new[:, :9] + prev[:, :9]) * L) + np.sum((new[:, 9:] + prev[:, 9:]) * w)
         assert work == pytest.approx(booked, rel=1e-10)
         fe, f_par = np.zeros((ne, 24)), np.zeros((nn, 3))
-        h8.element_forces_prony(*args, fe, vis_par, J.copy(), es.copy(), eh.copy(), evd.copy(), st_par, ppar, dt)
-        h8.gather_h8(fe, m.node_ptr, m.node_slot, f_par)
+        elements.element_forces(*args, fe, vis_par, J.copy(), es.copy(), eh.copy(), evd.copy(), st_par, ppar, dt)
+        elements.gather(fe, m.node_ptr, m.node_slot, f_par)
         f_ref, rows = ref.internal_forces_prony_h8(u, v, m.mesh.elements, m.B, m.volume, m.hX, m.k_hg, m.length,
                                                    MAT, m.dilatational_speed, 0.06, 1.2, 1e-7, rows, ppar, dt)
         assert np.all(J > 0)
@@ -146,7 +146,7 @@ def test_h8_kernel_matches_numpy_twin_over_steps(ppar):
         assert np.array_equal(f, f_par) and np.array_equal(st, st_par)
         got = ve.rows(st, ne, nc, nt)
         assert np.abs(got - rows).max() <= 1e-12 * np.abs(rows).max()
-    assert np.abs(J - 1).max() > q4.CBRT_RANGE
+    assert np.abs(J - 1).max() > blocks.CBRT_RANGE
 
 
 # ----------------------------------------------------------------------------- relaxation
@@ -159,7 +159,7 @@ def _relaxation_q4(F2, ppar, dt, n_steps):
     X = mesh.nodes
     ne = mesh.n_elements
     u = X @ (F2 - np.eye(2)).T
-    st, vis = ve.state(ne, 5, ppar.shape[1]), q4.vis_state(ne)
+    st, vis = ve.state(ne, 5, ppar.shape[1]), elements.vis_state(ne, 2)
     v = np.zeros_like(u)
     top, right = np.isclose(X[:, 1], 0.002), np.isclose(X[:, 0], 0.004)
     out = []
@@ -210,14 +210,14 @@ def test_h8_step_shear_relaxes_as_the_prony_series():
     u = np.zeros_like(X)
     u[:, 0] = gamma * X[:, 2]
     conn, geo = h8.pack(mesh.elements, m.B, m.hX, m.volume, m.k_hg, m.length)
-    st, vis = ve.state(ne, 7, PPAR.shape[1]), h8.vis_state(ne)
+    st, vis = ve.state(ne, 7, PPAR.shape[1]), elements.vis_state(ne, 3)
     top = np.isclose(X[:, 2], X[:, 2].max())
     area = 0.003 * 0.002
     P13 = []
     for n in range(n_steps + 1):
         f = np.zeros_like(X)
         J, es, eh, evd = np.ones(ne), np.zeros(ne), np.zeros(ne), np.zeros(ne)
-        h8.element_forces_scatter_prony(u if n else 0 * u, 0 * u, conn, geo, MU, KB, MAT.density,
+        elements.element_forces_scatter(u if n else 0 * u, 0 * u, conn, geo, MU, KB, MAT.density,
                                         m.dilatational_speed, 0.0, 0.0, 0.0, dt, False, f, vis, J, es, eh, evd,
                                         st, PPAR, dt)
         if n:
@@ -270,7 +270,7 @@ def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8):
     assert t_end < (2 * wavelengths - 2) * lam / (1.1 * cs)               # before the reflection
     u, v = np.zeros((nn, 2)), np.zeros((nn, 2))
     f = np.zeros((nn, 2))
-    st, vis = ve.state(ne, ve.n_components(2, ppar), ppar.shape[1]), q4.vis_state(ne)
+    st, vis = ve.state(ne, ve.n_components(2, ppar), ppar.shape[1]), elements.vis_state(ne, 2)
     J, ew, es, eh, evd = (np.zeros(ne) for _ in range(5))
     rec, times = [], []
     t = 0.0
@@ -278,11 +278,11 @@ def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8):
         s = min(1.0, t / t_ramp)
         u[0, 1] = amplitude * s * s * (3 - 2 * s) * np.sin(w * t)
         if ppar.shape[1]:
-            q4.element_forces_scatter_prony(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
-                                            f, vis, ew, J, es, eh, evd, st, ppar, dt)
+            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
+                                            f, vis, J, es, eh, evd, st, ppar, dt)
         else:
-            q4.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
-                                      f, vis, ew, J, es, eh, evd)
+            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
+                                            f, vis, J, es, eh, evd, *elements.no_prony(), dt)
         if t >= t_fit0:
             rec.append(u[stations, 1].copy())
             times.append(t)
@@ -382,7 +382,7 @@ def test_checkpoint_arrays_include_the_prony_state():
     ig = Explicit(m, 1e-8, serial=True)
     assert ig.state_arrays()["prony"].size == 0 and ig.prony_energy_shift == 0.0
     ig.set_prony(PPAR)
-    assert ig.state_arrays()["prony"].shape == (q4.n_blocks(m.mesh.n_elements) * ve.n_rows(5, 2) * q4.RS,)
+    assert ig.state_arrays()["prony"].shape == (blocks.n_blocks(m.mesh.n_elements) * ve.n_rows(5, 2) * blocks.RS,)
 
 
 def test_bad_prony_input_is_refused():

@@ -85,7 +85,7 @@ def rayleigh_pulse_speed(material, h, width=0.12, depth=0.06, stations=(0.03, 0.
              Prescribed.of([source], 1, -1e-3 * h, kind=1, t0=0.0, t1=T))
     beta = damping_ratio * model.length.min() / model.dilatational_speed
     ig = Explicit(model, SAFETY * model.stable_time_step(bulk_viscosity[0], beta), presc,
-                  bulk_viscosity=bulk_viscosity, stiffness_damping=beta)
+                  bulk_viscosity=bulk_viscosity, stiffness_damping_time=beta)
     idx = [top[np.argmin(np.abs(mesh.nodes[top, 0] - s))] for s in stations]
     x = mesh.nodes[idx, 0]
     t, u = run_histories(ig, idx, 1, x[1] / ws.rayleigh + 1.5 * T)

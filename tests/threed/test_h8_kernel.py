@@ -44,7 +44,7 @@ def _forces(model, u, v=None, beta=0.0, b=(B1, B2), serial=True):
 def twin(model, u, v, beta=0.0, b=(B1, B2)):
     m = model
     return h8.internal_forces_reference(u, v, m.mesh.elements, m.B, m.volume, m.hX, m.k_hg, m.length,
-                                        m.material, m.dilatational_speed, b[0], b[1], beta=beta)
+                                        m.material, m.dilatational_speed, b[0], b[1], stiffness_damping_time=beta)
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +161,7 @@ def test_elements_outside_the_cube_root_range_and_inverted_ones_follow_the_twin(
     ok = J > 0
     sub = m.mesh.elements[ok]
     ref = h8.internal_forces_reference(u, v, sub, m.B[ok], m.volume[ok], m.hX[ok], m.k_hg[ok], m.length[ok],
-                                       m.material, m.dilatational_speed, B1, B2, beta=2e-6)
+                                       m.material, m.dilatational_speed, B1, B2, stiffness_damping_time=2e-6)
     Jref = np.linalg.det(np.eye(3) + np.einsum("eai,eja->eij", u[conn], m.B))
     assert np.allclose(J, Jref, rtol=1e-12, atol=1e-14)
     assert np.abs(f - ref).max() <= 1e-12 * np.abs(ref).max()

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import LinearNDInterpolator
 
-from detachwave.integrate.explicit import Prescribed
-from detachwave.integrate.explicit3d import Explicit3D
+from detachwave.integrate.explicit import Explicit, Prescribed
 from detachwave.kernels import self_contact as SC
 from detachwave.material.neo_hookean import NeoHookean
 from detachwave.mesh.generate3d import block3d
@@ -56,7 +55,7 @@ def compress(self_contact: bool, squeeze=1.0e-3, T=2.0e-3, every=10):
              + Prescribed.of(bottom, 0, 0.0) + Prescribed.of(bottom, 1, 0.0) + Prescribed.of(bottom, 2, 0.0))
     sc = SC.SelfContact(mesh.nodes, mesh.elements, model.mass, dt_el, exclude=np.concatenate([top, bottom]),
                         enabled=self_contact)
-    ig = Explicit3D(model, 0.9 * dt_el / np.sqrt(1 + sc.ratio), presc, None, stiffness_damping=beta)
+    ig = Explicit(model, 0.9 * dt_el / np.sqrt(1 + sc.ratio), presc, None, stiffness_damping_time=beta)
     ig.set_self_contact(sc)
     lower, upper = faces(mesh)
     worst = -np.inf

@@ -1,9 +1,14 @@
-"""The explicit integrator: holds the state arrays and drives the compiled step loop.
+"""The explicit integrator of a Q4 (2D) or H8 (3D) model: holds the state arrays and drives the
+compiled step loop (:func:`detachwave.kernels.step.advance`, one loop for both).
 
-State (all float64, SI): ``u`` (n_nodes, 2) displacement u_n (m), ``v`` (n_nodes, 2) v_{n+1/2}
-after a call (m/s), ``vn`` the previous half-step velocity, ``clock`` = [t, dt, dt_prev, step],
-``acc`` the work accumulators (see :mod:`detachwave.kernels.step`), contact ``status``/``f_n``/``f_t``
-per candidate node. :meth:`Explicit.state_arrays` lists them for checkpoints.
+State (float64, SI; dim = 2 or 3 from the model's nodes): ``u`` (n_nodes, dim) displacement u_n
+(m), ``v`` (n_nodes, dim) v_{n+1/2} after a call (m/s), ``vn`` the previous half-step velocity,
+``clock`` = [t, dt, dt_prev, step], ``acc`` the work accumulators (see
+:mod:`detachwave.kernels.step`), contact ``status`` (n_c,), ``f_n`` (n_c,) and ``f_t`` per candidate
+node: (n_c,) in 2D, (n_c, 2) in 3D (the kernel sees (n_c, dim - 1), a view), ``e_vd`` (n_el,),
+``vis`` the last step's viscous stress per element (:func:`detachwave.kernels.elements.vis_state`).
+Forces are N/m and energies J/m in 2D (per unit depth), N and J in 3D.
+:meth:`Explicit.state_arrays` lists the state for checkpoints.
 """
 from __future__ import annotations
 
@@ -11,13 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from detachwave.kernels import configure_threading
 from detachwave.kernels import friction as FR
-from detachwave.kernels import step as K
+from detachwave.kernels import h8, q4, step
 from detachwave.kernels import viscoelastic as VE
-from detachwave.kernels.q4 import pack, vis_state
+from detachwave.kernels.elements import vis_state
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
 from detachwave.kernels.surface import energy_sums
-from detachwave.model import Model
+from detachwave.model3d import h8_geometry
 
 
 @dataclass(frozen=True)
@@ -53,7 +59,8 @@ class Prescribed:
 
 @dataclass
 class ContactSpec:
-    """Rigid plane y = 0 under ``nodes`` (candidate node ids, sorted along the surface)."""
+    """Rigid plane normal to the last axis (y = 0 in 2D, z = 0 in 3D) under ``nodes`` (candidate
+    node ids, sorted along the surface); it slides along +x."""
 
     nodes: np.ndarray
     static_friction: float = 0.0
@@ -71,28 +78,74 @@ class ContactSpec:
 
 
 def solver_parameters(model, contact: ContactSpec, bulk_viscosity, damping: float, damping_until: float,
-                      stiffness_damping: float) -> np.ndarray:
-    """The ``par`` array of the compiled loops (layout in :mod:`detachwave.kernels.step`)."""
+                      stiffness_damping_time: float) -> np.ndarray:
+    """The ``par`` array of the compiled loop (layout in :mod:`detachwave.kernels.step`): the one
+    place where the material constants the kernels need (mu, K, rho and c_p from
+    ``model.material.wave_speeds()``) and the contact's and the damping's parameters meet."""
     mat, c = model.material, contact
-    par = np.zeros(K.N_PAR)
-    par[K.P_MU], par[K.P_K], par[K.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
-    par[K.P_CD] = mat.wave_speeds().longitudinal
-    par[K.P_B1], par[K.P_B2] = bulk_viscosity
-    par[K.P_MU_S], par[K.P_MU_K], par[K.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
-    par[K.P_V], par[K.P_T_SLIDE], par[K.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
-    par[K.P_ALPHA], par[K.P_T_ALPHA_END] = damping, damping_until
-    par[K.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
-    par[K.P_BETA] = stiffness_damping
-    par[K.P_LAW], par[K.P_DC] = FR.LAWS[c.friction_law], c.slip_weakening_distance
-    par[K.P_PC_LENGTH], par[K.P_PC_VREF] = c.normal_stress_regularization, c.normal_stress_reference_velocity
+    par = np.zeros(step.N_PAR)
+    par[step.P_MU], par[step.P_BULK], par[step.P_RHO] = mat.shear_modulus, mat.bulk_modulus, mat.density
+    par[step.P_CD] = mat.wave_speeds().longitudinal
+    par[step.P_B1], par[step.P_B2] = bulk_viscosity
+    par[step.P_MU_S], par[step.P_MU_K], par[step.P_DECAY] = c.static_friction, c.kinetic_friction, c.friction_decay
+    par[step.P_V], par[step.P_T_SLIDE], par[step.P_RAMP] = c.sliding_velocity, c.slide_start, c.ramp_time
+    par[step.P_ALPHA], par[step.P_T_ALPHA_END] = damping, damping_until
+    par[step.P_PENALTY] = 1.0 if c.penalty_stiffness > 0 else 0.0
+    par[step.P_STIFFNESS_DAMPING_TIME] = stiffness_damping_time
+    par[step.P_LAW], par[step.P_DC] = FR.LAWS[c.friction_law], c.slip_weakening_distance
+    par[step.P_PC_LENGTH], par[step.P_PC_VREF] = c.normal_stress_regularization, c.normal_stress_reference_velocity
     return par
 
 
-class ClockedState:
-    """What the 2D and 3D integrators share: the clock [t, dt, dt_prev, step] and the named state
-    arrays (``STATE``) that checkpoints save and restore."""
+class Explicit:
+    """Central-difference integrator of one model (Q4 or H8, the dimension from its nodes) with its
+    constraints.
 
-    STATE: tuple[str, ...] = ()
+    ``dt`` the step (s); ``bulk_viscosity`` (b1, b2) (1); ``damping`` the mass-proportional damping
+    alpha (1/s) applied until ``damping_until`` (s); ``stiffness_damping_time`` the
+    stiffness-proportional (Kelvin-Voigt) damping time t_d (s); ``serial``: the one-thread scatter
+    assembly (default: when numba runs one thread), else the parallel element pass + node gather
+    (bit-identical forces).
+    """
+
+    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd", "vis", "sc_state", "sc_p", "fr_state",
+             "prony")
+
+    def __init__(self, model, dt: float, prescribed: Prescribed | None = None, contact: ContactSpec | None = None,
+                 bulk_viscosity=(0.06, 1.2), damping: float = 0.0, damping_until: float = 0.0,
+                 serial: bool | None = None, stiffness_damping_time: float = 0.0):
+        import numba
+
+        configure_threading()                       # before numba launches its threads
+        self.model = model
+        mesh = model.mesh
+        self.dim = dim = mesh.nodes.shape[1]
+        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
+        nn, ne = mesh.n_nodes, mesh.n_elements
+        self.u, self.v, self.vn = np.zeros((nn, dim)), np.zeros((nn, dim)), np.zeros((nn, dim))
+        self.f_ext, self.f_int = np.zeros((nn, dim)), np.zeros((nn, dim))
+        self.J_el = np.ones(ne)
+        self.e_strain, self.e_hg, self.e_vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
+        self.clock = np.array([0.0, dt, dt, 0.0])
+        self.acc = np.zeros(step.N_ACC)
+        self.prescribed = prescribed or Prescribed.empty()
+        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
+        nc = self.contact.nodes.size
+        self.status = np.zeros(nc, np.int64)
+        self.f_n = np.zeros(nc)
+        self.f_t = np.zeros(nc) if dim == 2 else np.zeros((nc, 2))
+        self.fr_state = np.zeros((nc, FR.N_STATE))    # friction state per candidate (kernels.friction)
+        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
+        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
+                                     stiffness_damping_time)
+        self.vis = vis_state(ne, dim)               # the last step's generalized viscous stress per element
+        self.fe = np.zeros((0, 0))                  # the parallel pass's element forces (allocated on first use)
+        if dim == 2:
+            self.conn, self.geo = q4.pack(mesh.elements, model.B, model.gamma, model.area, model.k_hg, model.length)
+        else:
+            self.conn, self.geo = h8.pack(mesh.elements, model.B, model.hX, model.volume, model.k_hg, model.length)
+        self.set_self_contact(SelfContact.off(dim))
+        self.set_prony(np.zeros((3, 0)))
 
     @property
     def time(self) -> float:
@@ -105,9 +158,6 @@ class ClockedState:
     @property
     def steps(self) -> int:
         return int(self.clock[3])
-
-    def set_time_step(self, dt: float) -> None:
-        self.clock[1] = dt
 
     def energy_time(self) -> float:
         """The time of the reported energies: the start of the last step, t_n (s)."""
@@ -139,7 +189,7 @@ class ClockedState:
         rows g_i (1), k_i (1), tau_i (s); nt = 0 (the default) is the elastic material. Resets the
         state (call it before stepping)."""
         self.ppar = np.ascontiguousarray(ppar, dtype=float).reshape(3, -1)
-        self._prony_nc = VE.n_components(self.u.shape[1], self.ppar)
+        self._prony_nc = VE.n_components(self.dim, self.ppar)
         self.prony = VE.state(self.model.mesh.n_elements, self._prony_nc, self.ppar.shape[1])
 
     @property
@@ -154,89 +204,55 @@ class ClockedState:
         """Penalty potential of the self-contact at t_n (J/m in 2D, J in 3D), included in ALLIE."""
         return float(self.sc_state[S_ENERGY])
 
-    def _init_state(self, model, dim: int, dt: float, prescribed, contact, bulk_viscosity, damping: float,
-                    damping_until: float, serial, stiffness_damping: float, friction_components: int) -> None:
-        """The state both integrators hold: nodal arrays (n_nodes, dim), per-element energies and
-        det F, the clock, the accumulators, the constraints and the ``par`` array."""
-        import numba
-
-        self.model = model
-        self.serial = numba.get_num_threads() == 1 if serial is None else bool(serial)
-        nn, ne = model.mesh.n_nodes, model.mesh.n_elements
-        self.u, self.v, self.vn = np.zeros((nn, dim)), np.zeros((nn, dim)), np.zeros((nn, dim))
-        self.f_ext, self.f_int = np.zeros((nn, dim)), np.zeros((nn, dim))
-        self.J_el = np.ones(ne)
-        self.e_strain, self.e_hg, self.e_vd = np.zeros(ne), np.zeros(ne), np.zeros(ne)
-        self.clock = np.array([0.0, dt, dt, 0.0])
-        self.acc = np.zeros(K.N_ACC)
-        self.prescribed = prescribed or Prescribed.empty()
-        self.contact = contact or ContactSpec(np.zeros(0, np.int64))
-        nc = self.contact.nodes.size
-        self.status = np.zeros(nc, np.int64)
-        self.f_n = np.zeros(nc)
-        self.f_t = np.zeros(nc) if friction_components == 1 else np.zeros((nc, friction_components))
-        self.fr_state = np.zeros((nc, FR.N_STATE))    # friction state per candidate (kernels.friction)
-        self.k_pen = self.contact.penalty_stiffness * (self.contact.tributary if nc else np.zeros(0))
-        self.par = solver_parameters(model, self.contact, bulk_viscosity, damping, damping_until,
-                                     stiffness_damping)
-        self.set_self_contact(SelfContact.off(dim))
-        self.set_prony(np.zeros((3, 0)))
-
-
-class Explicit(ClockedState):
-    """Central-difference integrator of one model with its constraints."""
-
-    STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd", "vis", "sc_state", "sc_p", "fr_state", "prony")
-
-    def __init__(self, model: Model, dt: float, prescribed: Prescribed | None = None,
-                 contact: ContactSpec | None = None, bulk_viscosity=(0.06, 1.2),
-                 damping: float = 0.0, damping_until: float = 0.0, serial: bool | None = None,
-                 stiffness_damping: float = 0.0):
-        self._init_state(model, 2, dt, prescribed, contact, bulk_viscosity, damping, damping_until, serial,
-                         stiffness_damping, friction_components=1)
-        ne = model.mesh.n_elements
-        self.vis = vis_state(ne)              # the last step's generalized viscous stress per element
-        self.e_work = np.zeros(ne)
-        self.fe = np.zeros((8, ne))
-        self.conn, self.geo = pack(model.mesh.elements, model.B, model.gamma, model.area, model.k_hg,
-                                   model.length)
-
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
         inverted in step -(r + 1) of this call)."""
         m, mesh, p = self.model, self.model.mesh, self.prescribed
+        if not self.serial and self.fe.shape[0] != mesh.n_elements:
+            self.fe = np.zeros((mesh.n_elements, mesh.elements.shape[1] * self.dim))
         f_ext = self.f_ext if self.f_ext.any() else self.f_ext[:0]       # all zero: not read
-        taken = K.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, f_ext,
-                         self.f_int, self.vis, self.e_work, m.mass, self.conn, self.geo, self.fe, self.J_el,
-                         self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
-                         p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
-                         self.status, self.f_n, self.f_t, self.par, self.acc, self.self_contact.arrays(),
-                         self.fr_state, self.prony, self.ppar)
+        f_t = self.f_t.reshape(self.f_t.shape[0], self.dim - 1)          # a view: (n_c, 1) in 2D
+        taken = step.advance(t_stop, max_steps, self.serial, self.clock, mesh.nodes, self.u, self.v, self.vn, f_ext,
+                             self.f_int, self.vis, m.mass, self.conn, self.geo, self.fe, self.J_el,
+                             self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
+                             p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
+                             self.status, self.f_n, f_t, self.par, self.acc, self.self_contact.arrays(),
+                             self.fr_state, self.prony, self.ppar)
         self.self_contact.after_advance()
         return taken
 
     # ------------------------------------------------------------------ energies
     def energies(self) -> dict[str, float]:
-        """Energies (J/m) at the start of the last step, t_n = time - dt_prev (Abaqus names)."""
+        """Energies (J/m in 2D, J in 3D) at the start of the last step, t_n = time - dt_prev (Abaqus
+        names)."""
         # kinetic energy 0.5 m v_{n-1/2} . v_{n+1/2}: the form central differences conserve exactly
         # for linear systems (the average-velocity square differs by (a dt)^2 / 4)
         ke, es, ae, _ = energy_sums(self.model.mass, self.v, self.vn, self.e_strain, self.e_hg, self.e_vd)
         ie = es + ae + self.self_contact_energy      # the self-contact penalty potential in ALLIE
-        vd = float(self.acc[K.A_VD] + self.acc[K.A_VD_DAMP])     # booked up to t_n exactly
+        vd = float(self.acc[step.A_VD] + self.acc[step.A_VD_DAMP])     # booked up to t_n exactly
         shift = self.prony_energy_shift              # Prony: stored vs dissipated energy (0 without)
         ie, vd = ie - shift, vd + shift
         # works up to t_n: without the halves booked over the step ahead
-        fd = float(self.acc[K.A_FD] - self.acc[K.A_FD_AHEAD])
-        wk = float(self.acc[K.A_WK] - self.acc[K.A_WK_AHEAD])
+        fd = float(self.acc[step.A_FD] - self.acc[step.A_FD_AHEAD])
+        wk = float(self.acc[step.A_WK] - self.acc[step.A_WK_AHEAD])
         return {"ALLKE": ke, "ALLIE": ie, "ALLAE": ae, "ALLVD": vd, "ALLFD": fd, "ALLWK": wk,
                 "ETOTAL": ke + ie + vd + fd - wk}
 
+    @property
+    def tangential_force(self) -> tuple[float, float]:
+        """Sum of the friction forces on the elastomer along x and y (N/m or N; y is 0 in 2D)."""
+        return float(self.acc[step.A_FT]), float(self.acc[step.A_FTY])
+
     def current_stable_step(self, b1: float) -> float:
-        """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1)."""
+        """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1), L_e the
+        element's characteristic length in the deformed positions (the model's geometry)."""
         x = self.model.mesh.nodes + self.u
-        xe = x[self.model.mesh.elements]
-        area = 0.5 * np.sum(xe[..., 0] * np.roll(xe[..., 1], -1, axis=1)
-                            - np.roll(xe[..., 0], -1, axis=1) * xe[..., 1], axis=1)
-        diag = np.maximum(np.linalg.norm(xe[:, 2] - xe[:, 0], axis=1), np.linalg.norm(xe[:, 3] - xe[:, 1], axis=1))
-        length = np.min(area / diag)
+        if self.dim == 2:
+            xe = x[self.model.mesh.elements]
+            area = 0.5 * np.sum(xe[..., 0] * np.roll(xe[..., 1], -1, axis=1)
+                                - np.roll(xe[..., 0], -1, axis=1) * xe[..., 1], axis=1)
+            diag = np.maximum(np.linalg.norm(xe[:, 2] - xe[:, 0], axis=1), np.linalg.norm(xe[:, 3] - xe[:, 1], axis=1))
+            length = np.min(area / diag)
+        else:
+            length = h8_geometry(x, self.model.mesh.elements)[3].min()
         return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))

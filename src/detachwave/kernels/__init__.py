@@ -2,7 +2,10 @@
 
 Threading: numba's default OpenMP layer spin-waits, which made 2 threads far slower than 1 on a
 busy 2-vCPU machine; the workqueue layer (or OpenMP with a passive wait policy) does not. These
-defaults apply only when the user has not chosen a layer.
+defaults apply only when the user has not chosen a layer, and are set by :func:`configure_threading`
+(not on import): the integrator (:class:`detachwave.integrate.explicit.Explicit`) calls it when it
+is built, before its first parallel kernel runs (numba picks its threading layer at the first
+parallel launch).
 
 Cache: numba's ``cache=True`` keys a function's cache on its own source file only, so a kernel that
 inlines code from another module (``step.advance`` calls ``q4``) would keep running stale machine
@@ -13,8 +16,17 @@ import hashlib
 import os
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+def configure_threading() -> None:
+    """numba's threading layer ``workqueue`` and OpenMP's passive wait policy, unless the user set
+    NUMBA_THREADING_LAYER / OMP_WAIT_POLICY (also in the environment, for child processes). No effect
+    once numba has launched its threads."""
+    import numba
+
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        os.environ["NUMBA_THREADING_LAYER"] = "workqueue"
+        numba.config.THREADING_LAYER = "workqueue"
+    os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 
 def source_hash() -> str:

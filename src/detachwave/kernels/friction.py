@@ -1,8 +1,7 @@
 r"""Friction laws of the contact against the rigid substrate, 2D and 3D alike (numba, pure functions).
 
-The contact kernels (:func:`detachwave.kernels.step.contact_with_state`, its 3D twin in
-:mod:`detachwave.kernels.step3d`) find the normal force ``fn`` of a candidate node (N/m in 2D,
-N in 3D) and the trial slip velocity ``w`` (the node's predicted tangential velocity relative to
+The contact kernel (:func:`detachwave.kernels.step.contact_with_state`, 2D and 3D) finds the
+normal force ``fn`` of a candidate node (N/m in 2D, N in 3D) and the trial slip velocity ``w`` (the node's predicted tangential velocity relative to
 the substrate, m/s; two components in 3D). The functions here decide stick or slip and the
 friction force. In 3D the law acts on the slip magnitude |w| and the force opposes the trial
 slip direction (isotropic friction).
@@ -153,42 +152,37 @@ def book_slip(fr, k, status, increment):
         fr[k, S_SLIP] = 0.0
 
 
+@njit(cache=True, inline="always")
+def slip_speed(w, i, vs):
+    """|w_t - (vs, 0)| of node i: the tangential velocity (all components but the last, the normal:
+    x in 2D, x and y in 3D) relative to the substrate moving at vs along x (m/s)."""
+    if w.shape[1] == 2:
+        return abs(w[i, 0] - vs)
+    return np.sqrt((w[i, 0] - vs) ** 2 + w[i, 1] ** 2)
+
+
 @njit(cache=True)
-def tangential_2d(vn, i, m, fn, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr, k, tracked):
-    """Stick or slip of node i (mass m, kg/m) pressed with fn along x against the substrate at vs:
-    corrects vn[i, 0]; returns (status 1 stick / 2 slip, friction force on the node, N/m).
+def tangential(vn, i, m, fn, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr, k, tracked):
+    """Stick or slip of node i (mass m: kg/m in 2D, kg in 3D) pressed with fn against the substrate
+    moving at vs along x; the tangential components of ``vn`` are all but the last (x in 2D, x and
+    y in 3D). Corrects them; returns (status 1 stick / 2 slip, ftx, fty), the friction force on the
+    node (N/m or N; fty = 0 in 2D). The law acts on the slip magnitude; a slipping node's force
+    opposes the trial slip velocity (isotropic). With one component the magnitude is |w| and the
+    tests compare |f| (the arithmetic of the 2D law), with two they compare squares.
     ``tracked``: the law keeps a state (slip weakening or the regularization) in fr[k]."""
-    s = fr[k, S_SLIP] if tracked else 0.0
-    w = vn[i, 0] - vs
-    ft = -m * w / dt_avg
-    if abs(ft) <= static_coefficient(law, mu_s, mu_k, d_c, s) * fn:
-        vn[i, 0] = vs
-        status = 1
-    else:
-        mu = sliding_coefficient(law, mu_s, mu_k, decay, d_c, s, abs(w))
-        ft = -np.sign(w) * mu * fn
-        vn[i, 0] += ft * dt_avg / m
-        status = 2
-    if tracked:
-        book_slip(fr, k, status, dt * abs(vn[i, 0] - vs))
-    return status, ft
-
-
-@njit(cache=True)
-def tangential_3d(vn, i, m, fn, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr, k, tracked):
-    """Stick or slip of node i (mass m, kg) pressed with fn on the plane z = 0, substrate at vs
-    along x: corrects vn[i, :2]; returns (status, ftx, fty) (N). The law acts on the slip
-    magnitude; a slipping node's force opposes the trial slip velocity (isotropic)."""
+    two = vn.shape[1] == 3
     s = fr[k, S_SLIP] if tracked else 0.0
     wx = vn[i, 0] - vs
-    wy = vn[i, 1]
+    wy = vn[i, 1] if two else 0.0
     ftx = -m * wx / dt_avg
     fty = -m * wy / dt_avg
-    if ftx * ftx + fty * fty <= (static_coefficient(law, mu_s, mu_k, d_c, s) * fn) ** 2:
+    cap = static_coefficient(law, mu_s, mu_k, d_c, s) * fn
+    if (ftx * ftx + fty * fty <= cap ** 2) if two else abs(ftx) <= cap:
         vn[i, 0] = vs
-        vn[i, 1] = 0.0
+        if two:
+            vn[i, 1] = 0.0
         status = 1
-    else:
+    elif two:
         w = np.sqrt(wx * wx + wy * wy)
         mu = sliding_coefficient(law, mu_s, mu_k, decay, d_c, s, w)
         ftx = -mu * fn * wx / w
@@ -196,18 +190,17 @@ def tangential_3d(vn, i, m, fn, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr,
         vn[i, 0] += ftx * dt_avg / m
         vn[i, 1] += fty * dt_avg / m
         status = 2
+    else:
+        mu = sliding_coefficient(law, mu_s, mu_k, decay, d_c, s, abs(wx))
+        ftx = -np.sign(wx) * mu * fn
+        vn[i, 0] += ftx * dt_avg / m
+        status = 2
     if tracked:
-        ux = vn[i, 0] - vs
-        uy = vn[i, 1]
-        book_slip(fr, k, status, dt * np.sqrt(ux * ux + uy * uy))
+        book_slip(fr, k, status, dt * slip_speed(vn, i, vs))
     return status, ftx, fty
 
 
 # ---------------------------------------------------------------- Python side: parameters, estimates
-def law_id(name: str) -> int:
-    return LAWS[name]
-
-
 def cohesive_zone_length(shear_modulus: float, poisson_ratio: float, static_friction: float,
                          kinetic_friction: float, slip_weakening_distance: float, normal_stress: float) -> float:
     """Quasi-static cohesive-zone length (m) of linear slip weakening (Palmer & Rice 1973, as used

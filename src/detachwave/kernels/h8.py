@@ -19,21 +19,21 @@ The FB hourglass vectors gamma_cA = HG_cA - hX_cJ B_JA are never stored: the hou
 the stress needs anyway, and the hourglass force ``k q_ci gamma_cA`` folds into the stress term:
 ``f_Ai = (V0 P_iJ - k q_ci hX_cJ) B_JA + k HG_cA q_ci``. Energy ``0.5 k sum_c |q_c|^2``.
 
-The kernels take the element data as a structure of arrays in blocks of :data:`NB` elements
-(:func:`pack`) and run the element arithmetic branch-free, so that the compiler puts it in SIMD
-lanes across elements (the layout and the rules that make this work are those of
-:mod:`detachwave.kernels.q4`). Two assemblies give bit-identical nodal forces (N): a serial scatter
-and a parallel element pass + race-free node gather (:func:`gather_h8`); both add a node's element
-contributions in ascending element order. The NumPy twin is :func:`internal_forces_reference`.
+This module holds what is H8 about the element (as :mod:`detachwave.kernels.q4` for Q4): the
+packed geometry (:func:`pack`, the blocked layout of :mod:`detachwave.kernels.blocks`), the element
+arithmetic (:func:`h8_element`, :func:`h8_element_prony`), the loads of an element's inputs from
+the block buffers and the Prony energy shift. The element
+passes (blocks, exact redo, serial scatter and parallel pass + node gather, bit-identical) are the
+shared ones of :mod:`detachwave.kernels.elements`. The NumPy twin is
+:func:`internal_forces_reference`.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from detachwave.kernels.q4 import CBRT_RANGE, NB, RS, inv_cbrt, inv_cbrt_poly, n_blocks
 from detachwave.kernels import viscoelastic as ve
-from detachwave.kernels.blocks import prefetch
+from detachwave.kernels.blocks import NB, RS, inv_cbrt, inv_cbrt_poly, to_blocks
 
 XI = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 ETA = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
@@ -42,19 +42,15 @@ HG = np.stack([ETA * ZETA, ZETA * XI, XI * ETA, XI * ETA * ZETA])      # (4, 8)
 # FMA contraction only (no reassociation), and no Python division-by-zero checks (error_model
 # "numpy"): the element loop vectorizes (SIMD across elements), and the serial and the parallel
 # assembly call the same compiled block, so their element forces are the same bits
-# the block size NB, the buffers' row stride RS, CBRT_RANGE and n_blocks are the Q4 kernels'
 _FM = {"contract"}
-RUNS = 64           # the parallel pass's runs of consecutive blocks (one scratch allocation each)
 
+NPE, DIM = 8, 3     # nodes per element, components per node
 # rows of the packed element data (see :func:`pack`)
 G_B, G_HX, G_V0, G_KHG, G_LE = 0, 24, 36, 37, 38
 N_GEO = 39
 N_NOD = 48          # rows of the gathered nodal values: u_Ai at 3 A + i, v_Ai at 24 + 3 A + i
 N_VIS = 21          # the generalized viscous stress kept per element: V_iJ (3 i + J), d_ci (9 + 3 c + i)
-# rows of a block's result buffer ``out``: :func:`h8_element`'s first 29 values (its last 21, this
-# step's viscous state, go straight to ``vis``)
-O_J, O_PSI, O_HG, O_POW, O_WORK = 24, 25, 26, 27, 28
-N_OUT = 29
+N_OUT = 24 + 5 + N_VIS  # h8_element's values: forces (24), J, psi, psi_hg, power, work, viscous stress
 # Software prefetch of the block data (the element loop reads 60 rows at once, more streams than
 # the hardware prefetcher follows): per element of the current block, PF_GEO cache lines of the
 # next block's geo (in the gather) and PF_VIS lines of the vis of the block after it (in the
@@ -76,35 +72,11 @@ def pack(elements, B, hX, volume, k_hg, length):
     ne = elements.shape[0]
     if elements.size and elements.max() >= 2 ** 32:
         raise ValueError("more than 2^32 nodes")
-    nb = n_blocks(ne)
-    rows = np.zeros((N_GEO, nb * NB))
-    rows[G_B:G_B + 24, :ne] = B.reshape(ne, 24).T
-    rows[G_HX:G_HX + 12, :ne] = hX.reshape(ne, 12).T
-    rows[G_V0, :ne], rows[G_KHG, :ne], rows[G_LE, :ne] = volume, k_hg, length
-    geo = np.zeros((nb, N_GEO, RS))
-    geo[:, :, :NB] = rows.reshape(N_GEO, nb, NB).transpose(1, 0, 2)
-    return np.ascontiguousarray(elements, dtype=np.uint32), geo.reshape(-1)
-
-
-def vis_state(n_el: int) -> np.ndarray:
-    """Zeroed per-element viscous state (V: N m, d: N) in the kernels' block layout
-    ((n_blocks N_VIS RS,), like ``geo``)."""
-    return np.zeros(n_blocks(n_el) * N_VIS * RS)
-
-
-def vis_rows(vis: np.ndarray, n_el: int) -> np.ndarray:
-    """The viscous state as (n_el, N_VIS) (a copy), for tests and diagnostics."""
-    return vis.reshape(-1, N_VIS, RS)[:, :, :NB].transpose(0, 2, 1).reshape(-1, N_VIS)[:n_el].copy()
-
-
-def vis_from_rows(rows: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`vis_rows`."""
-    ne = rows.shape[0]
-    full = np.zeros((n_blocks(ne), RS, N_VIS))
-    flat = np.zeros((n_blocks(ne) * NB, N_VIS))
-    flat[:ne] = rows
-    full[:, :NB] = flat.reshape(-1, NB, N_VIS)
-    return full.transpose(0, 2, 1).reshape(-1).copy()
+    rows = np.zeros((N_GEO, ne))
+    rows[G_B:G_B + 24] = B.reshape(ne, 24).T
+    rows[G_HX:G_HX + 12] = hX.reshape(ne, 12).T
+    rows[G_V0], rows[G_KHG], rows[G_LE] = volume, k_hg, length
+    return np.ascontiguousarray(elements, dtype=np.uint32), to_blocks(rows.T)
 
 
 @njit(cache=True, inline="always", fastmath=_FM)
@@ -154,14 +126,14 @@ def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
     """Stress and hourglass resultants of one element from :func:`_gradients` of u (``gu``: H and
     the sums HG u) and of v (``gv``: L and HG v); arguments as in :func:`h8_element`.
 
-    Returns 47 floats: M = V0 P - Q hX (9, row-major, N m), Q = k (q + beta dq/dt) (12, c-major, N)
+    Returns 47 floats: M = V0 P - Q hX (9, row-major, N m), Q = k (q + td dq/dt) (12, c-major, N)
     (the nodal forces are f_Ai = M_iJ B_JA + HG_cA Q_ci, :func:`_node_forces`) and the values 25..50
     of :func:`h8_element`.
     """
     H11, H12, H13, H21, H22, H23, H31, H32, H33, a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z = gu
     L11, L12, L13, L21, L22, L23, L31, L32, L33, g0x, g0y, g0z, g1x, g1y, g1z, g2x, g2y, g2z, g3x, g3y, g3z = gv
     h0x, h0y, h0z, h1x, h1y, h1z, h2x, h2y, h2z, h3x, h3y, h3z = hx
-    mu, K, rho, cd, b1, b2, beta = mat
+    mu, K, rho, cd, b1, b2, td = mat
     (p11, p12, p13, p21, p22, p23, p31, p32, p33,
      r0x, r0y, r0z, r1x, r1y, r1z, r2x, r2y, r2z, r3x, r3y, r3z) = prev
     # F = I + H, its cofactor C = J F^-T (row-major), J = det F
@@ -205,7 +177,7 @@ def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
     w3z = g3z - (h3x * L31 + h3y * L32 + h3z * L33)
     e_hg = 0.5 * kh * (q0x * q0x + q0y * q0y + q0z * q0z + q1x * q1x + q1y * q1y + q1z * q1z
                        + q2x * q2x + q2y * q2y + q2z * q2z + q3x * q3x + q3y * q3y + q3z * q3z)
-    kb = kh * beta          # Kelvin-Voigt damping on the hourglass modes: k (q + beta dq/dt)
+    kb = kh * td          # Kelvin-Voigt damping on the hourglass modes: k (q + td dq/dt)
     d0x, d0y, d0z, d1x, d1y, d1z = kb * w0x, kb * w0y, kb * w0z, kb * w1x, kb * w1y, kb * w1z
     d2x, d2y, d2z, d3x, d3y, d3z = kb * w2x, kb * w2y, kb * w2z, kb * w3x, kb * w3y, kb * w3z
     # power and booked work of the hourglass damping: d . w, (d + d_prev) . w
@@ -237,10 +209,10 @@ def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
     D23 = 0.5 * ((L21 * C31 + L22 * C32 + L23 * C33) + (L31 * C21 + L32 * C22 + L33 * C23)) * iJ
     trD = D11 + D22 + D33
     # bulk viscosity (Cauchy): sigma_v = rho L (b1 cd - b2^2 L min(0, tr D)) tr D, and the
-    # Kelvin-Voigt damping sigma_d = beta (2 mu dev D + K tr D I)
+    # Kelvin-Voigt damping sigma_d = td (2 mu dev D + K tr D I)
     sig_v = rho * Lc * (b1 * cd - b2 * b2 * Lc * min(0.0, trD)) * trD
-    bm = beta * 2.0 * mu
-    sv = sig_v + beta * (K - 2.0 * mu / 3.0) * trD
+    bm = td * 2.0 * mu
+    sv = sig_v + td * (K - 2.0 * mu / 3.0) * trD
     s11, s22, s33 = bm * D11 + sv, bm * D22 + sv, bm * D33 + sv
     s12, s13, s23 = bm * D12, bm * D13, bm * D23
     power += (s11 * D11 + s22 * D22 + s33 * D33 + 2.0 * (s12 * D12 + s13 * D13 + s23 * D23)) * J * V0
@@ -320,7 +292,8 @@ def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact):
 
     ``ue`` = (u0x, u0y, u0z, ..., u7z) u_n (m) and ``ve`` v_{n-1/2} (m/s) at the 8 nodes, ``b`` =
     B[J, A] (24, J-major, 1/m), ``hx`` = hX[c, J] (12, m), V0 (m^3), k_hg (N/m), Le (m), ``mat`` =
-    (mu, K, rho, cd, b1, b2, beta) and the previous step's viscous stress ``prev`` (21).
+    (mu, K, rho, cd, b1, b2, td) (td the stiffness-proportional damping time, s) and the previous
+    step's viscous stress ``prev`` (21).
     ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
     returns zeros but det F when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for the
     SIMD loop; valid for |det F - 1| < :data:`CBRT_RANGE`).
@@ -330,10 +303,10 @@ def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact):
     tuple of 50 floats: the nodal forces f_Ai (24, row 3 A + i, N), det F, strain energy (J),
     hourglass energy (J), viscous power at v_{n-1/2} (W), the power of this and of the previous
     step's viscous forces on v_{n-1/2} (W), and this step's generalized viscous stress V = V0 P_v
-    (9, row-major, N m) and hourglass damping d = beta k dq/dt (12, c-major, N): the viscous part of
+    (9, row-major, N m) and hourglass damping d = td k dq/dt (12, c-major, N): the viscous part of
     the nodal forces is ``f_v,Ai = V_iJ B_JA + d_ci gamma_cA``. The viscous stress is the bulk
-    viscosity plus the stiffness-proportional damping sigma_d = beta (2 mu dev D + K tr D I),
-    D = sym(dF/dt F^-1), also on the hourglass modes (computed with beta, no branch: beta = 0
+    viscosity plus the stiffness-proportional damping sigma_d = td (2 mu dev D + K tr D I),
+    D = sym(dF/dt F^-1), also on the hourglass modes (computed with td, no branch: td = 0
     gives exact zeros).
 
     Booking the viscous work exactly (as in 2D, :func:`detachwave.kernels.q4.q4_element`): the
@@ -380,283 +353,17 @@ def _element(k, nod, geo, mat, vis, exact):
     return h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact)
 
 
-@njit(cache=True)
-def scratch():
-    """The block buffers ``nod`` (N_NOD RS,) and ``out`` (N_OUT RS,). Two allocations: slices of one
-    would be typed as arrays of any layout, whose runtime strides turn the SIMD loads into gathers."""
-    return np.empty(N_NOD * RS), np.empty(N_OUT * RS)
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _gather_block(e0, n, u, v, conn, nod, geo_next):
-    """The nodal displacements and velocities of elements e0 .. e0 + n - 1 into ``nod``; prefetches
-    the next block's ``geo`` (a view that starts at it) on the way."""
-    conn_c = conn[e0:e0 + n]        # a view that starts at the block: k >= 0, no wraparound code
-    for k in range(n):
-        for j in range(PF_GEO):
-            prefetch(geo_next, (PF_GEO * k + j) * 8)
-        a = np.uint64(conn_c[k, 0])
-        nod[k], nod[RS + k], nod[2 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[24 * RS + k], nod[25 * RS + k], nod[26 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 1])
-        nod[3 * RS + k], nod[4 * RS + k], nod[5 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[27 * RS + k], nod[28 * RS + k], nod[29 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 2])
-        nod[6 * RS + k], nod[7 * RS + k], nod[8 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[30 * RS + k], nod[31 * RS + k], nod[32 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 3])
-        nod[9 * RS + k], nod[10 * RS + k], nod[11 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[33 * RS + k], nod[34 * RS + k], nod[35 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 4])
-        nod[12 * RS + k], nod[13 * RS + k], nod[14 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[36 * RS + k], nod[37 * RS + k], nod[38 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 5])
-        nod[15 * RS + k], nod[16 * RS + k], nod[17 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[39 * RS + k], nod[40 * RS + k], nod[41 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 6])
-        nod[18 * RS + k], nod[19 * RS + k], nod[20 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[42 * RS + k], nod[43 * RS + k], nod[44 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-        a = np.uint64(conn_c[k, 7])
-        nod[21 * RS + k], nod[22 * RS + k], nod[23 * RS + k] = u[a, 0], u[a, 1], u[a, 2]
-        nod[45 * RS + k], nod[46 * RS + k], nod[47 * RS + k] = v[a, 0], v[a, 1], v[a, 2]
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _compute_block(n, nod, geo, mat, vis, out):
-    """The element arithmetic of a block, branch-free on contiguous buffers (SIMD lanes): the
-    forces and the values O_J.. into ``out``, this step's viscous state over the previous one in
-    ``vis`` (element k reads and writes only its own column, rows RS apart: no dependence)."""
-    for k in range(n):
-        r = _element(k, nod, geo, mat, vis, False)
-        out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
-        out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
-        out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
-        out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
-        out[16 * RS + k], out[17 * RS + k], out[18 * RS + k], out[19 * RS + k] = r[16], r[17], r[18], r[19]
-        out[20 * RS + k], out[21 * RS + k], out[22 * RS + k], out[23 * RS + k] = r[20], r[21], r[22], r[23]
-        out[24 * RS + k], out[25 * RS + k], out[26 * RS + k], out[27 * RS + k] = r[24], r[25], r[26], r[27]
-        out[28 * RS + k] = r[28]
-        vis[k], vis[RS + k], vis[2 * RS + k], vis[3 * RS + k] = r[29], r[30], r[31], r[32]
-        vis[4 * RS + k], vis[5 * RS + k], vis[6 * RS + k], vis[7 * RS + k] = r[33], r[34], r[35], r[36]
-        vis[8 * RS + k], vis[9 * RS + k], vis[10 * RS + k], vis[11 * RS + k] = r[37], r[38], r[39], r[40]
-        vis[12 * RS + k], vis[13 * RS + k], vis[14 * RS + k], vis[15 * RS + k] = r[41], r[42], r[43], r[44]
-        vis[16 * RS + k], vis[17 * RS + k], vis[18 * RS + k], vis[19 * RS + k] = r[45], r[46], r[47], r[48]
-        vis[20 * RS + k] = r[49]
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _redo_exact(n, nod, geo, mat, vis, out):
-    """The elements of a block with |det F - 1| >= CBRT_RANGE (or NaN) again, with the exact cube
-    root: their forces and energies (the booked work and the viscous state of the SIMD pass stand:
-    they do not depend on the cube root; ``vis`` holds this step's state by now, so the work this
-    call computes is not used); zeros, also of the work and the state, where det F <= 0. Returns
-    the number of elements with det F <= 0 or NaN."""
-    inverted = 0
-    for k in range(n):
-        J = out[O_J * RS + k]
-        if not abs(J - 1.0) < CBRT_RANGE:
-            r = _element(k, nod, geo, mat, vis, True)
-            out[k], out[RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
-            out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
-            out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
-            out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
-            out[16 * RS + k], out[17 * RS + k], out[18 * RS + k], out[19 * RS + k] = r[16], r[17], r[18], r[19]
-            out[20 * RS + k], out[21 * RS + k], out[22 * RS + k], out[23 * RS + k] = r[20], r[21], r[22], r[23]
-            out[O_PSI * RS + k], out[O_HG * RS + k], out[O_POW * RS + k] = r[O_PSI], r[O_HG], r[O_POW]
-            if not J > 0.0:
-                inverted += 1
-                out[O_WORK * RS + k] = 0.0
-                for i in range(N_VIS):
-                    vis[i * RS + k] = 0.0
-    return inverted
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def element_block(c, ne, u, v, conn, geo, mat, vis, nod, out):
-    """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into
-    ``out[(3 A + i) RS + k]`` (N) and the other values of :func:`h8_element` into the rows ``O_*``;
-    this step's viscous stress replaces the previous one in ``vis``. ``nod`` (N_NOD RS,) and
-    ``out`` (N_OUT RS,) are scratch buffers (:func:`scratch`); ``mat`` = (mu, K, rho, cd, b1, b2,
-    beta).
-
-    Three steps: gather the nodal values (indirect, scalar); the element arithmetic, branch-free on
-    contiguous buffers (SIMD lanes), which also replaces the viscous state; redo, with the exact
-    cube root, the (rare) elements with |det F - 1| >= :data:`CBRT_RANGE` (forces zero where
-    det F <= 0; the viscous stress and the booked work do not depend on the cube root). Both
-    assemblies call this one function, so their element forces are the same bits.
-    Returns (elements in the block, elements with det F <= 0 or NaN).
-    """
-    e0 = c * NB
-    n = min(NB, ne - e0)
-    geo_c = geo[c * (N_GEO * RS):(c + 1) * (N_GEO * RS)]
-    vis_c = vis[c * (N_VIS * RS):(c + 1) * (N_VIS * RS)]
-    _gather_block(e0, n, u, v, conn, nod, geo[(c + 1) * (N_GEO * RS):])
-    _compute_block(n, nod, geo_c, mat, vis_c, out)
-    bad = 0
-    for k in range(n):
-        if not abs(out[O_J * RS + k] - 1.0) < CBRT_RANGE:
-            bad += 1
-    inverted = 0
-    if bad > 0:
-        inverted = _redo_exact(n, nod, geo_c, mat, vis_c, out)
-    return n, inverted
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd):
-    """Per-element values of block c from ``out``: det F into ``J_el`` and, when ``with_energy``,
-    the energies (J) into ``e_strain``, ``e_hg`` and ``e_vd`` (viscous power x dt)."""
-    e0 = c * NB
-    J_c = J_el[e0:e0 + n]       # views that start at the block: indices provably >= 0 (SIMD)
-    for k in range(n):
-        J_c[k] = out[O_J * RS + k]
-    if with_energy:
-        s_c, h_c, d_c = e_strain[e0:e0 + n], e_hg[e0:e0 + n], e_vd[e0:e0 + n]
-        for k in range(n):
-            s_c[k] = out[O_PSI * RS + k]
-            h_c[k] = out[O_HG * RS + k]
-            d_c[k] = out[O_POW * RS + k] * dt
-
-
-@njit(cache=True, parallel=True)
-def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                   fe, vis, J_el, e_strain, e_hg, e_vd):
-    """Parallel element pass (runs of blocks of :data:`NB` elements, one scratch per run).
-
-    Parameters
-    ----------
-    u, v : (n_nodes, 3) float64
-        Displacements u_n (m) and velocities v_{n-1/2} (m/s).
-    conn : (n_el, 8) uint32; geo : flat float64
-        Connectivity and element data in the layout of :func:`pack`.
-    mu, K, rho, cd, b1, b2, beta, dt : float
-        Moduli (Pa), density (kg/m^3), dilatational speed (m/s), bulk viscosity (1),
-        stiffness-proportional damping time (s), step (s).
-
-    Fills ``fe`` (n_el, 24) element nodal forces (column 3 A + i, N), ``J_el`` (n_el,) det F and,
-    when ``with_energy``, ``e_strain``/``e_hg`` (n_el,) (J) and ``e_vd`` (n_el,) = viscous power at
-    v_{n-1/2} x dt (J, a diagnostic). Updates ``vis`` (:func:`vis_state`) to this step's viscous
-    stress. Returns (the power of this and the previous step's viscous forces on v_{n-1/2}, W;
-    the number of elements with det F <= 0 or NaN).
-    """
-    ne = conn.shape[0]
-    nb = n_blocks(ne)
-    mat = (mu, K, rho, cd, b1, b2, beta)
-    runs = min(nb, RUNS)
-    work_c = np.zeros(nb)
-    bad_r = np.zeros(max(runs, 1), np.int64)
-    for r in prange(runs):
-        nod, out = scratch()
-        for c in range(r * nb // runs, (r + 1) * nb // runs):
-            n, bad = element_block(c, ne, u, v, conn, geo, mat, vis, nod, out)
-            bad_r[r] += bad
-            fe_c = fe[c * NB:c * NB + n]
-            vis_next = vis[(c + 2) * (N_VIS * RS):]
-            wb = 0.0
-            for k in range(n):
-                for j in range(PF_VIS):
-                    prefetch(vis_next, (PF_VIS * k + j) * 8)
-                for i in range(24):
-                    fe_c[k, i] = out[i * RS + k]
-                wb += out[O_WORK * RS + k]                # ascending k: the scatter's sum
-            work_c[c] = wb
-            _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd)
-    work = 0.0
-    for c in range(nb):                              # ascending: the same sum as the scatter's
-        work += work_c[c]
-    return work, bad_r.sum()
-
-
-@njit(cache=True)
-def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                           f_int, vis, J_el, e_strain, e_hg, e_vd):
-    """Serial twin of :func:`element_forces` + :func:`gather_h8`: each block's forces are
-    scattered into ``f_int`` (n_nodes, 3), zeroed first, in ascending element order
-    (bit-identical to the gather); returns what :func:`element_forces` returns."""
-    f_int[:] = 0.0
-    ne = conn.shape[0]
-    mat = (mu, K, rho, cd, b1, b2, beta)
-    nod, out = scratch()
-    work = 0.0
-    inverted = 0
-    for c in range(n_blocks(ne)):
-        n, bad = element_block(c, ne, u, v, conn, geo, mat, vis, nod, out)
-        inverted += bad
-        vis_next = vis[(c + 2) * (N_VIS * RS):]
-        conn_c = conn[c * NB:c * NB + n]
-        wb = 0.0
-        for k in range(n):
-            for j in range(PF_VIS):
-                prefetch(vis_next, (PF_VIS * k + j) * 8)
-            wb += out[O_WORK * RS + k]
-            a = np.uint64(conn_c[k, 0])
-            f_int[a, 0] += out[k]
-            f_int[a, 1] += out[RS + k]
-            f_int[a, 2] += out[2 * RS + k]
-            a = np.uint64(conn_c[k, 1])
-            f_int[a, 0] += out[3 * RS + k]
-            f_int[a, 1] += out[4 * RS + k]
-            f_int[a, 2] += out[5 * RS + k]
-            a = np.uint64(conn_c[k, 2])
-            f_int[a, 0] += out[6 * RS + k]
-            f_int[a, 1] += out[7 * RS + k]
-            f_int[a, 2] += out[8 * RS + k]
-            a = np.uint64(conn_c[k, 3])
-            f_int[a, 0] += out[9 * RS + k]
-            f_int[a, 1] += out[10 * RS + k]
-            f_int[a, 2] += out[11 * RS + k]
-            a = np.uint64(conn_c[k, 4])
-            f_int[a, 0] += out[12 * RS + k]
-            f_int[a, 1] += out[13 * RS + k]
-            f_int[a, 2] += out[14 * RS + k]
-            a = np.uint64(conn_c[k, 5])
-            f_int[a, 0] += out[15 * RS + k]
-            f_int[a, 1] += out[16 * RS + k]
-            f_int[a, 2] += out[17 * RS + k]
-            a = np.uint64(conn_c[k, 6])
-            f_int[a, 0] += out[18 * RS + k]
-            f_int[a, 1] += out[19 * RS + k]
-            f_int[a, 2] += out[20 * RS + k]
-            a = np.uint64(conn_c[k, 7])
-            f_int[a, 0] += out[21 * RS + k]
-            f_int[a, 1] += out[22 * RS + k]
-            f_int[a, 2] += out[23 * RS + k]
-        work += wb
-        _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd)
-    return work, inverted
-
-
-@njit(cache=True, parallel=True)
-def gather_h8(fe, node_ptr, node_slot, f_int):
-    """Race-free assembly of :func:`element_forces`' ``fe`` (n_el, 24): node n sums the slots
-    ``node_slot[node_ptr[n]:node_ptr[n+1]]`` (e * 8 + A) in ascending element order.
-
-    Fills ``f_int`` (n_nodes, 3), N.
-    """
-    flat = fe.reshape(-1)
-    for n in prange(f_int.shape[0]):
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(node_ptr[n], node_ptr[n + 1]):
-            j = np.uint64(3 * node_slot[k])          # e * 24 + 3 A
-            s0 += flat[j]
-            s1 += flat[j + np.uint64(1)]
-            s2 += flat[j + np.uint64(2)]
-        f_int[n, 0] = s0
-        f_int[n, 1] = s1
-        f_int[n, 2] = s2
-
-
-def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, beta=0.0):
+def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2,
+                              stiffness_damping_time=0.0):
     """Slow, obviously correct NumPy twin of the kernels: nodal forces (n_nodes, 3) in N.
 
     Per element: F = I + sum_A u_A B_A^T, P = tau F^-T from the pointwise
     :class:`~detachwave.material.NeoHookean` law plus the Cauchy viscous stress
-    (sigma_v I + beta (2 mu dev D + K tr D I), D = sym(Fdot F^-1)) pulled back with J F^-T, and the
-    FB hourglass force k gamma_c (gamma_c . (u + beta v)) with gamma_cA = HG_cA - hX_cJ B_JA.
+    (sigma_v I + td (2 mu dev D + K tr D I), D = sym(Fdot F^-1)) pulled back with J F^-T, and the
+    FB hourglass force k gamma_c (gamma_c . (u + td v)) with gamma_cA = HG_cA - hX_cJ B_JA.
     """
     mu, K, rho = material.shear_modulus, material.bulk_modulus, material.density
+    td = stiffness_damping_time
     ue, ve = u[conn], v[conn]                                    # (ne, 8, 3)
     F = np.eye(3) + np.einsum("eai,eja->eij", ue, B)
     Fdot = np.einsum("eai,eja->eij", ve, B)
@@ -667,10 +374,10 @@ def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1,
         D = 0.5 * (Fdot[e] @ Finv + (Fdot[e] @ Finv).T)
         trD = np.trace(D)
         sig_v = rho * Le[e] * (b1 * cd - b2 * b2 * Le[e] * min(0.0, trD)) * trD
-        sig_d = beta * (2 * mu * (D - trD / 3 * np.eye(3)) + K * trD * np.eye(3))
+        sig_d = td * (2 * mu * (D - trD / 3 * np.eye(3)) + K * trD * np.eye(3))
         P[e] = material.first_piola(F[e]) + J * (sig_v * np.eye(3) + sig_d) @ Finv.T
     gamma = HG[None] - np.einsum("ecj,eja->eca", hX, B)          # (ne, 4, 8)
-    q = np.einsum("eca,eai->eci", gamma, ue) + beta * np.einsum("eca,eai->eci", gamma, ve)
+    q = np.einsum("eca,eai->eci", gamma, ue) + td * np.einsum("eca,eai->eci", gamma, ve)
     fe = V0[:, None, None] * np.einsum("eij,eja->eai", P, B) + \
         k_hg[:, None, None] * np.einsum("eca,eci->eai", gamma, q)
     f = np.zeros_like(u)
@@ -680,14 +387,14 @@ def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1,
 
 # ---------------------------------------------------------------------------------------------
 # Viscoelastic (Prony series) variant (the model and the state: :mod:`detachwave.kernels.viscoelastic`).
-# The elastic kernels above are not touched: without Prony terms the integrator calls them. These
-# add the Prony overstress to M = V0 P - Q hX and keep it with the viscous stress V (so that its
-# work is booked exactly, in ALLVD).
+# :func:`h8_element` is not touched: without Prony terms the element passes call it. This adds
+# the Prony overstress to M = V0 P - Q hX and keeps it with the viscous stress V (so that its work
+# is booked exactly, in ALLVD).
 
 NC_PR = 7           # Prony stress components in 3D: S11, S22, S33, S12, S13, S23 (deviatoric PK2), p0
-O_VIS = N_OUT       # rows of the Prony block's ``out``: h8_element's 29, this step's viscous state
-O_S0 = O_VIS + N_VIS    # (N_VIS; copied to ``vis`` after the exact redo: written in the SIMD loop
-N_OUT_PR = O_S0 + NC_PR  # itself, it stopped the loop from vectorizing), then S0 (NC_PR)
+ND_PR = 6           # of which deviatoric
+O_S0 = N_OUT        # rows of the Prony block's ``out``: h8_element's N_OUT, then S0 (NC_PR)
+N_OUT_PR = O_S0 + NC_PR
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
@@ -784,64 +491,12 @@ def _element_prony(k, nod, geo, mat, vis, exact, pa, cf):
     return h8_element_prony(ue, vv, b, hx, V0, kh, Lc, mat, prev, exact, hist, cf)
 
 
-@njit(cache=True)
-def scratch_prony():
-    """The Prony variant's block buffers: ``nod`` (N_NOD RS,), ``out`` (N_OUT_PR RS,), ``pa`` (NC_PR RS,)."""
-    return np.empty(N_NOD * RS), np.empty(N_OUT_PR * RS), np.zeros(NC_PR * RS)
-
-
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _compute_block_prony(n, nod, geo, mat, vis, out, pa, cf):
-    """The Prony variant's element arithmetic (SIMD lanes): h8_element_prony's first N_OUT_PR values
-    into ``out`` (``vis`` is only read; the caller replaces it after the exact redo)."""
-    for k in range(n):
-        r = _element_prony(k, nod, geo, mat, vis, False, pa, cf)
-        out[k], out[1 * RS + k], out[2 * RS + k], out[3 * RS + k] = r[0], r[1], r[2], r[3]
-        out[4 * RS + k], out[5 * RS + k], out[6 * RS + k], out[7 * RS + k] = r[4], r[5], r[6], r[7]
-        out[8 * RS + k], out[9 * RS + k], out[10 * RS + k], out[11 * RS + k] = r[8], r[9], r[10], r[11]
-        out[12 * RS + k], out[13 * RS + k], out[14 * RS + k], out[15 * RS + k] = r[12], r[13], r[14], r[15]
-        out[16 * RS + k], out[17 * RS + k], out[18 * RS + k], out[19 * RS + k] = r[16], r[17], r[18], r[19]
-        out[20 * RS + k], out[21 * RS + k], out[22 * RS + k], out[23 * RS + k] = r[20], r[21], r[22], r[23]
-        out[24 * RS + k], out[25 * RS + k], out[26 * RS + k], out[27 * RS + k] = r[24], r[25], r[26], r[27]
-        out[28 * RS + k], out[29 * RS + k], out[30 * RS + k], out[31 * RS + k] = r[28], r[29], r[30], r[31]
-        out[32 * RS + k], out[33 * RS + k], out[34 * RS + k], out[35 * RS + k] = r[32], r[33], r[34], r[35]
-        out[36 * RS + k], out[37 * RS + k], out[38 * RS + k], out[39 * RS + k] = r[36], r[37], r[38], r[39]
-        out[40 * RS + k], out[41 * RS + k], out[42 * RS + k], out[43 * RS + k] = r[40], r[41], r[42], r[43]
-        out[44 * RS + k], out[45 * RS + k], out[46 * RS + k], out[47 * RS + k] = r[44], r[45], r[46], r[47]
-        out[48 * RS + k], out[49 * RS + k], out[50 * RS + k], out[51 * RS + k] = r[48], r[49], r[50], r[51]
-        out[52 * RS + k], out[53 * RS + k], out[54 * RS + k], out[55 * RS + k] = r[52], r[53], r[54], r[55]
-        out[56 * RS + k] = r[56]
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _redo_exact_prony(n, nod, geo, mat, vis, out, pa, cf):
-    """:func:`_redo_exact` of the Prony variant: every value but det F again (the overstress depends
-    on J^(-1/3)); ``vis`` still holds the previous step's state. Returns the elements with det F <= 0
-    or NaN (their values are zeros)."""
-    inverted = 0
-    for k in range(n):
-        J = out[O_J * RS + k]
-        if not abs(J - 1.0) < CBRT_RANGE:
-            r = _element_prony(k, nod, geo, mat, vis, True, pa, cf)
-            for i in range(N_OUT_PR):
-                if i != O_J:
-                    out[i * RS + k] = r[i]
-            if not J > 0.0:
-                inverted += 1
-    return inverted
-
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _energy_shift(n, st, nc, nt, nod, geo, mat, ppar):
+def _energy_shift(n, st, nc, nt, nod, out, geo, mat, ppar):
     """The energy shift (J) of the block's elements into the state's last row (energy steps); F
-    from the gathered displacements ``nod`` and B."""
+    from the gathered displacements ``nod`` and B (``out`` unused)."""
     mu, K = mat[0], mat[1]
-    last = st[(nc * (1 + nt)) * RS:(nc * (1 + nt) + 1) * RS]
-    G = 0.0
-    Gk = 0.0
-    for i in range(nt):
-        G += ppar[0, i]
-        Gk += ppar[1, i]
+    last, G, Gk = ve.shift_setup(st, nc, nt, ppar)
     for k in range(n):
         F11, F12, F13, F21, F22, F23, F31, F32, F33 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         for A in range(8):
@@ -886,99 +541,3 @@ def _energy_shift(n, st, nc, nt, nod, geo, mat, ppar):
                 s -= ap * ap / (2.0 * ppar[1, i] * K)
         last[k] = np.float32(s * geo[G_V0 * RS + k])
 
-
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def element_block_prony(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
-                        nod, out, st, ppar, coef, sums, pa):
-    """:func:`element_block` with the Prony series (``st``, ``ppar``, ``coef``, ``sums`` as in
-    :func:`detachwave.kernels.q4.element_block_prony`); also does :func:`_block_results`.
-    Returns (elements in the block, elements with det F <= 0 or NaN)."""
-    e0 = c * NB
-    n = min(NB, ne - e0)
-    nt = ppar.shape[1]
-    nc = ve.ncomp(6, ppar)                 # NC_PR, or 6 without bulk terms
-    nr = nc * (1 + nt) + 1
-    geo_c = geo[c * (N_GEO * RS):(c + 1) * (N_GEO * RS)]
-    vis_c = vis[c * (N_VIS * RS):(c + 1) * (N_VIS * RS)]
-    st_c = st[c * (nr * RS):(c + 1) * (nr * RS)]
-    ve.prefetch_next(st, c, nr, n_blocks(ne))
-    _gather_block(e0, n, u, v, conn, nod, geo[(c + 1) * (N_GEO * RS):])
-    ve.history(n, st_c, nc, 6, coef, sums, pa)
-    cf = (sums[0], sums[1])
-    _compute_block_prony(n, nod, geo_c, mat, vis_c, out, pa, cf)
-    bad = 0
-    for k in range(n):
-        if not abs(out[O_J * RS + k] - 1.0) < CBRT_RANGE:
-            bad += 1
-    inverted = 0
-    if bad > 0:
-        inverted = _redo_exact_prony(n, nod, geo_c, mat, vis_c, out, pa, cf)
-    for i in range(N_VIS):
-        vi = vis_c[i * RS:(i + 1) * RS]
-        oi = out[(O_VIS + i) * RS:(O_VIS + i + 1) * RS]
-        for k in range(n):
-            vi[k] = oi[k]
-    ve.update_state(n, st_c, nc, 6, coef, out, O_S0)
-    _block_results(c, n, out, dt, with_energy, J_el, e_strain, e_hg, e_vd)
-    if with_energy:
-        _energy_shift(n, st_c, nc, nt, nod, geo_c, mat, ppar)
-    return n, inverted
-
-
-@njit(cache=True, parallel=True)
-def element_forces_prony(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                         fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr):
-    """:func:`element_forces` with the Prony series: ``st`` the state (updated), ``ppar`` (3, nt)
-    rows g_i, k_i, tau_i (s), ``dt_pr`` = t_n - t_{n-1} (s). Returns what element_forces returns."""
-    ne = conn.shape[0]
-    nb = n_blocks(ne)
-    mat = (mu, K, rho, cd, b1, b2, beta)
-    coef, sums = ve.coefficients(ppar, dt_pr)
-    runs = min(nb, RUNS)
-    work_c = np.zeros(nb)
-    bad_r = np.zeros(max(runs, 1), np.int64)
-    for r in prange(runs):
-        nod, out, pa = scratch_prony()
-        for c in range(r * nb // runs, (r + 1) * nb // runs):
-            n, bad = element_block_prony(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg,
-                                         e_vd, nod, out, st, ppar, coef, sums, pa)
-            bad_r[r] += bad
-            fe_c = fe[c * NB:c * NB + n]
-            wb = 0.0
-            for k in range(n):
-                for i in range(24):
-                    fe_c[k, i] = out[i * RS + k]
-                wb += out[O_WORK * RS + k]
-            work_c[c] = wb
-    work = 0.0
-    for c in range(nb):
-        work += work_c[c]
-    return work, bad_r.sum()
-
-
-@njit(cache=True)
-def element_forces_scatter_prony(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt, with_energy,
-                                 f_int, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr):
-    """Serial twin of :func:`element_forces_prony` + :func:`gather_h8` (bit-identical)."""
-    f_int[:] = 0.0
-    ne = conn.shape[0]
-    mat = (mu, K, rho, cd, b1, b2, beta)
-    coef, sums = ve.coefficients(ppar, dt_pr)
-    nod, out, pa = scratch_prony()
-    work = 0.0
-    inverted = 0
-    for c in range(n_blocks(ne)):
-        n, bad = element_block_prony(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
-                                     nod, out, st, ppar, coef, sums, pa)
-        inverted += bad
-        conn_c = conn[c * NB:c * NB + n]
-        wb = 0.0
-        for k in range(n):
-            wb += out[O_WORK * RS + k]
-            for A in range(8):
-                a = np.uint64(conn_c[k, A])
-                f_int[a, 0] += out[(3 * A) * RS + k]
-                f_int[a, 1] += out[(3 * A + 1) * RS + k]
-                f_int[a, 2] += out[(3 * A + 2) * RS + k]
-        work += wb
-    return work, inverted

@@ -8,12 +8,12 @@ Q4 element (plane strain, total Lagrangian, one point at the centroid)::
 
     tau  = mu dev(J^(-2/3) F F^T) + K J (J - 1) I + J (sigma_v I + sigma_d)   (Kirchhoff, Pa)
     sigma_v = rho L_e (b1 c_d - b2^2 L_e min(0, tr D)) tr D               (bulk viscosity, Pa)
-    sigma_d = beta (2 mu dev D + K tr D I),  D = sym l                    (stiffness damping, Pa)
+    sigma_d = td (2 mu dev D + K tr D I),  D = sym l                    (stiffness damping, Pa)
     P    = tau F^-T                                                        (first Piola, Pa)
-    f_a  = A0 P dN_a/dX + k_hg (gamma . x + beta gamma . v) gamma_a        (N/m per unit depth)
+    f_a  = A0 P dN_a/dX + k_hg (gamma . x + td gamma . v) gamma_a        (N/m per unit depth)
 
 Energies per element: strain A0 psi(F), hourglass 0.5 k_hg |gamma . x|^2 (J/m), viscous power
-(sigma_v tr D + sigma_d : D) J A0 + beta k_hg |gamma . v|^2 (W/m).
+(sigma_v tr D + sigma_d : D) J A0 + td k_hg |gamma . v|^2 (W/m).
 
 Contact with the rigid plane y = 0 moving at v_s along x (one node, see :func:`contact_node`).
 """
@@ -32,7 +32,7 @@ def deformation_gradient_3d(F2: np.ndarray) -> np.ndarray:
 
 
 def q4_element_force(x_nodes, v_nodes, B, A0, gamma, k_hg, Le, material: NeoHookean,
-                     b1=0.0, b2=0.0, beta=0.0):
+                     b1=0.0, b2=0.0, td=0.0):
     """Internal nodal forces of one Q4 element.
 
     Parameters
@@ -40,7 +40,7 @@ def q4_element_force(x_nodes, v_nodes, B, A0, gamma, k_hg, Le, material: NeoHook
     x_nodes, v_nodes : (4, 2) current positions (m) and velocities (m/s) of the element nodes
     B : (2, 4) dN_a/dX_J at the centroid (1/m); A0 reference area (m^2)
     gamma : (4,) hourglass base vector; k_hg hourglass stiffness (N/m^2); Le length (m)
-    material : NeoHookean; b1, b2 bulk viscosity coefficients (1); beta damping time (s)
+    material : NeoHookean; b1, b2 bulk viscosity coefficients (1); td the stiffness-proportional damping time (s)
 
     Returns
     -------
@@ -59,17 +59,17 @@ def q4_element_force(x_nodes, v_nodes, B, A0, gamma, k_hg, Le, material: NeoHook
     cd = material.wave_speeds().longitudinal
     sigma_v = rho * Le * (b1 * cd - b2 ** 2 * Le * min(0.0, trD)) * trD
     D = 0.5 * (l + l.T)
-    sigma_d = beta * (2.0 * mu * (D - trD / 3.0 * np.eye(3)) + K * trD * np.eye(3))
+    sigma_d = td * (2.0 * mu * (D - trD / 3.0 * np.eye(3)) + K * trD * np.eye(3))
     tau = material.kirchhoff_stress(F) + J * (sigma_v * np.eye(3) + sigma_d)
     P = tau @ np.linalg.inv(F).T
     q = gamma @ x_nodes                         # (2,) hourglass mode amplitudes (m)
     qdot = gamma @ v_nodes                      # (2,) their rates (m/s)
-    f = A0 * (P[:2, :2] @ B).T + k_hg * np.outer(gamma, q + beta * qdot)
-    power = (sigma_v * trD + np.sum(sigma_d * D)) * J * A0 + beta * k_hg * qdot @ qdot
+    f = A0 * (P[:2, :2] @ B).T + k_hg * np.outer(gamma, q + td * qdot)
+    power = (sigma_v * trD + np.sum(sigma_d * D)) * J * A0 + td * k_hg * qdot @ qdot
     return f, J, A0 * material.strain_energy(F), 0.5 * k_hg * q @ q, power
 
 
-def internal_forces(model, u, v, b1=0.0, b2=0.0, beta=0.0):
+def internal_forces(model, u, v, b1=0.0, b2=0.0, td=0.0):
     """Assembled internal forces of a Q4 model, element by element in a Python loop.
 
     Returns f_int (n_nodes, 2) (N/m), J (n_el,), strain, hourglass energies (n_el,) (J/m) and
@@ -84,7 +84,7 @@ def internal_forces(model, u, v, b1=0.0, b2=0.0, beta=0.0):
         nodes = conn[e]
         f, J[e], es[e], eh[e], pv[e] = q4_element_force(
             X[nodes] + u[nodes], v[nodes], model.B[e], model.area[e], model.gamma[e], model.k_hg[e],
-            model.length[e], model.material, b1, b2, beta)
+            model.length[e], model.material, b1, b2, td)
         f_int[nodes] += f
     return f_int, J, es, eh, pv
 
@@ -206,7 +206,7 @@ def prony_point(F, material: NeoHookean, st_row, ppar, dt, three_d=False):
     return tau_ve - tau0, new, shift
 
 
-def internal_forces_prony(model, u, v, st_rows, ppar, dt, b1=0.0, b2=0.0, beta=0.0):
+def internal_forces_prony(model, u, v, st_rows, ppar, dt, b1=0.0, b2=0.0, td=0.0):
     """:func:`internal_forces` with the Prony series (Q4): the elastic-viscous forces of
     :func:`q4_element_force` plus A0 tau_pr F^-T B. ``st_rows`` (n_el, n_rows) the state before the
     step (:func:`detachwave.kernels.viscoelastic.rows`), dt = t_n - t_{n-1} (s).
@@ -215,7 +215,7 @@ def internal_forces_prony(model, u, v, st_rows, ppar, dt, b1=0.0, b2=0.0, beta=0
     the overstress's part A0 P_pr (n_el, 2, 2) (N/m) of the kept viscous stress.
     """
     X, conn = model.mesh.nodes, model.mesh.elements
-    f_int, *_ = internal_forces(model, u, v, b1, b2, beta)
+    f_int, *_ = internal_forces(model, u, v, b1, b2, td)
     new_rows = np.zeros_like(st_rows)
     VP = np.zeros((conn.shape[0], 2, 2))
     for e in range(conn.shape[0]):
@@ -230,7 +230,7 @@ def internal_forces_prony(model, u, v, st_rows, ppar, dt, b1=0.0, b2=0.0, beta=0
     return f_int, new_rows, VP
 
 
-def internal_forces_prony_h8(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, beta, st_rows, ppar, dt):
+def internal_forces_prony_h8(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, td, st_rows, ppar, dt):
     """The H8 twin with the Prony series: the forces of
     :func:`detachwave.kernels.h8.internal_forces_reference` plus V0 tau_pr F^-T B (N), ``st_rows``
     (n_el, n_rows) the state before the step, dt = t_n - t_{n-1} (s).
@@ -239,7 +239,7 @@ def internal_forces_prony_h8(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, 
     """
     from detachwave.kernels.h8 import internal_forces_reference
 
-    f = internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, beta)
+    f = internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2, td)
     new_rows = np.zeros_like(st_rows)
     for e in range(conn.shape[0]):
         F = np.eye(3) + u[conn[e]].T @ B[e].T

@@ -1,11 +1,16 @@
-r"""Compiled central-difference time stepping with lumped mass (plane strain Q4).
+r"""Compiled central-difference time stepping with lumped mass, 2D (Q4, plane strain) and 3D (H8).
 
 One step, n -> n+1, is made of named sub-steps::
 
-    forces      f_int(u_n, v_{n-1/2})                       element_forces + gather_q4
+    forces      f_int(u_n, v_{n-1/2})                       element pass (kernels.elements)
     predictor   v* = v_{n-1/2} + dt_avg (f_ext - f_int)/m   (mass damping alpha in step I)
     constraints prescribed displacements, then the contact correction on candidate nodes
+                against the rigid plane normal to the last axis (y = 0 in 2D, z = 0 in 3D)
     update      u_{n+1} = u_n + dt v_{n+1/2}
+
+The dimension is that of the arrays (``u.shape[1]``): one loop and one contact kernel serve both
+element families (:mod:`detachwave.kernels.elements`). The substrate moves along +x; in 3D
+friction is a vector in the plane (isotropic), with its y component in ``acc[A_FTY]``.
 
 Energies use v_n = (v_{n-1/2} + v_{n+1/2}) / 2 and the work of each constraint force f_n over
 (du_{n-1/2} + du_{n+1/2}) / 2, which closes the discrete balance to O(dt^2).
@@ -20,18 +25,17 @@ from numba import njit
 
 from detachwave.kernels import friction as FR
 from detachwave.kernels import self_contact
-from detachwave.kernels.q4 import (element_forces, element_forces_prony, element_forces_scatter,
-                                   element_forces_scatter_prony, gather_q4)
+from detachwave.kernels.elements import element_forces, element_forces_scatter, gather
 
-_FM = {"contract"}     # FMA contraction, no reassociation (see kernels.q4)
+_FM = {"contract"}     # FMA contraction, no reassociation (see kernels.blocks)
 
 # --- par indices ---
-P_MU, P_K, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5
+P_MU, P_BULK, P_RHO, P_CD, P_B1, P_B2 = 0, 1, 2, 3, 4, 5   # Pa, Pa, kg/m^3, m/s, 1, 1
 P_MU_S, P_MU_K, P_DECAY = 6, 7, 8
 P_V, P_T_SLIDE, P_RAMP = 9, 10, 11
 P_ALPHA, P_T_ALPHA_END = 12, 13
 P_PENALTY = 14                  # 0 = kinematic, 1 = penalty
-P_BETA = 15                     # stiffness-proportional damping time (s)
+P_STIFFNESS_DAMPING_TIME = 15   # s, the stiffness-proportional (Kelvin-Voigt) damping time
 P_LAW = 16                      # friction law (kernels.friction.LAWS): 0 coulomb, 1 slip weakening
 P_DC = 17                       # m, slip-weakening distance D_c
 P_PC_LENGTH = 18                # m, Prakash-Clifton slip length L of the normal-force regularization (0 = off)
@@ -41,7 +45,7 @@ N_PAR = 20
 A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
 A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
 A_VD = 9                          # work of the viscous forces (bulk viscosity, Kelvin-Voigt), up to t_n
-A_FTY = 10                        # 3D: tangential contact force along y
+A_FTY = 10                        # 3D: the tangential contact force along y (N)
 N_ACC = 11
 
 
@@ -127,58 +131,70 @@ def _contact(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_a
 @njit(cache=True)
 def contact_with_state(X, u, v, vn, mass, cand, k_pen, par, vs_prev, vs, dt, dt_prev, dt_avg, status, f_n, f_t,
                        acc, fr):
-    """Contact correction against the rigid plane y = 0 moving at vs along x.
+    """Contact correction against the rigid plane normal to the last axis (y = 0 in 2D, z = 0 in
+    3D) moving at vs along x; the tangential components are the others (x; x and y).
 
     Kinematic (par[P_PENALTY] == 0): a candidate whose predicted position penetrates gets the
     normal force that puts it on the plane; penalty: N = k_pen * penetration at u_n. Friction from
-    :func:`detachwave.kernels.friction.tangential_2d` (law par[P_LAW]): coulomb sticks while the
-    force needed to keep the node moving with the plane is <= mu_s N, else slips with mu N against
-    the trial slip velocity, mu from the exponential-decay law (mu = mu_k when decay = 0); slip
-    weakening uses mu(s) for both, s the slip since the last stick in ``fr`` (n_c, N_STATE), which
-    also holds the Prakash-Clifton N_eff (par[P_PC_LENGTH] > 0).
-    Fills ``status`` (0 open, 1 stick, 2 slip), ``f_n``, ``f_t`` (N/m, on the elastomer) and books
-    the substrate's work (acc[A_WK]) and the frictional dissipation (acc[A_FD]).
+    :func:`detachwave.kernels.friction.tangential` (law par[P_LAW], on the slip magnitude, the
+    force against the trial slip): coulomb sticks while the force needed to keep the node moving
+    with the plane is <= mu_s N, else slips with mu N, mu from the exponential-decay law (mu = mu_k
+    when decay = 0); slip weakening uses mu(s) for both, s the slip since the last stick in ``fr``
+    (n_c, N_STATE), which also holds the Prakash-Clifton N_eff (par[P_PC_LENGTH] > 0).
+    Fills ``status`` (n_c,) (0 open, 1 stick, 2 slip), ``f_n`` (n_c,) and ``f_t`` (n_c, dim - 1)
+    (N/m in 2D, N in 3D, on the elastomer); books the substrate's work (acc[A_WK]) and the
+    frictional dissipation (acc[A_FD]) over (du_{n-1/2} + du_{n+1/2}) / 2, and the force sums.
     """
+    a = u.shape[1] - 1                                  # the normal axis
+    two = a == 2                                        # two tangential components
     mu_s, mu_k, decay = par[P_MU_S], par[P_MU_K], par[P_DECAY]
     law, d_c, pc_len, pc_vref = int(par[P_LAW]), par[P_DC], par[P_PC_LENGTH], par[P_PC_VREF]
     tracked = law != FR.LAW_COULOMB or pc_len > 0.0        # coulomb alone keeps no state
     penalty = par[P_PENALTY] > 0.5
-    fn_sum = 0.0
-    ft_sum = 0.0
+    fn_sum = ftx_sum = fty_sum = 0.0
     for k in range(cand.shape[0]):
         i = cand[k]
         m = mass[i]
-        y_now = X[i, 1] + u[i, 1]
-        y_pred = y_now + dt * vn[i, 1]
+        z_now = X[i, a] + u[i, a]
         fn = 0.0
         if penalty:
-            if y_now < 0.0:
-                fn = -k_pen[k] * y_now
-                vn[i, 1] += fn * dt_avg / m
-        elif y_pred < 0.0:
-            dv = -y_pred / dt
-            vn[i, 1] += dv
+            if z_now < 0.0:
+                fn = -k_pen[k] * z_now
+                vn[i, a] += fn * dt_avg / m
+        elif z_now + dt * vn[i, a] < 0.0:
+            dv = -(z_now + dt * vn[i, a]) / dt
+            vn[i, a] += dv
             fn = m * dv / dt_avg
+        rate = FR.slip_speed(v, i, vs_prev) if pc_len > 0.0 else 0.0   # the previous half step's (regularization)
         if fn <= 0.0:
             status[k] = 0
             f_n[k] = 0.0
-            f_t[k] = 0.0
+            f_t[k, :] = 0.0
             if tracked:
-                FR.open_node(fr, k, dt * abs(vn[i, 0] - vs), abs(v[i, 0] - vs_prev), pc_vref, pc_len, dt)
+                FR.open_node(fr, k, dt * FR.slip_speed(vn, i, vs), rate, pc_vref, pc_len, dt)
             continue
-        fs = FR.friction_normal(fn, fr, k, abs(v[i, 0] - vs_prev), pc_vref, pc_len, dt)
-        status[k], ft = FR.tangential_2d(vn, i, m, fs, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr, k, tracked)
+        fs = FR.friction_normal(fn, fr, k, rate, pc_vref, pc_len, dt)
+        status[k], ftx, fty = FR.tangential(vn, i, m, fs, vs, dt, dt_avg, law, mu_s, mu_k, decay, d_c, fr, k, tracked)
         f_n[k] = fn
-        f_t[k] = ft
+        f_t[k, 0] = ftx
         fn_sum += fn
-        ft_sum += ft
-        slip = 0.5 * (dt_prev * (v[i, 0] - vs_prev) + dt * (vn[i, 0] - vs))
-        acc[A_FD] -= ft * slip
-        acc[A_FD_AHEAD] -= ft * 0.5 * dt * (vn[i, 0] - vs)
-        acc[A_WK] += ft * 0.5 * (dt_prev * vs_prev + dt * vs) + fn * 0.5 * (dt_prev * v[i, 1] + dt * vn[i, 1])
-        acc[A_WK_AHEAD] += 0.5 * dt * (ft * vs + fn * vn[i, 1])
+        ftx_sum += ftx
+        slip_x = 0.5 * (dt_prev * (v[i, 0] - vs_prev) + dt * (vn[i, 0] - vs))
+        if two:
+            f_t[k, 1] = fty
+            fty_sum += fty
+            slip_y = 0.5 * (dt_prev * v[i, 1] + dt * vn[i, 1])
+            acc[A_FD] -= ftx * slip_x + fty * slip_y
+            acc[A_FD_AHEAD] -= 0.5 * dt * (ftx * (vn[i, 0] - vs) + fty * vn[i, 1])
+        else:                                           # one component: the 2D loop's arithmetic (its bits)
+            acc[A_FD] -= ftx * slip_x
+            acc[A_FD_AHEAD] -= ftx * 0.5 * dt * (vn[i, 0] - vs)
+        acc[A_WK] += ftx * 0.5 * (dt_prev * vs_prev + dt * vs) + fn * 0.5 * (dt_prev * v[i, a] + dt * vn[i, a])
+        acc[A_WK_AHEAD] += 0.5 * dt * (ftx * vs + fn * vn[i, a])
     acc[A_FN] = fn_sum
-    acc[A_FT] = ft_sum
+    acc[A_FT] = ftx_sum
+    if two:
+        acc[A_FTY] = fty_sum
 
 
 @njit(cache=True, fastmath=_FM)
@@ -244,51 +260,44 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 
 
 @njit(cache=True)
-def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_work, mass,
+def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, mass,
             conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc, sc, fr, prony, ppar):
-    """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken.
+    """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
+    (-1 - steps when an element inverts: J <= 0 or NaN).
 
-    ``conn`` (4, n_el), ``geo``: the element layout of :func:`detachwave.kernels.q4.pack`; ``vis``
-    the last step's viscous stress (:func:`detachwave.kernels.q4.vis_state`); ``fe`` (8, n_el) (parallel assembly only).
-    ``serial`` selects the one-thread scatter assembly (else parallel elements + node gather; the
-    two give bit-identical forces). ``ppar`` (3, nt) the Prony terms (g_i, k_i, tau_i) and ``prony``
-    their state (:mod:`detachwave.kernels.viscoelastic`); nt = 0 runs the elastic kernels.
-    ``fr`` (n_c, kernels.friction.N_STATE) the friction state of the candidates (:func:`contact_with_state`).
+    Nodal arrays (n_nodes, dim), dim = 2 (Q4) or 3 (H8), SI (m, m/s, N/m in 2D or N in 3D).
+    ``conn``, ``geo``: the element layout of the family's ``pack``; ``vis`` the last step's
+    viscous stress (:func:`detachwave.kernels.elements.vis_state`); ``fe`` (n_el, nodes x dim)
+    (parallel assembly only). ``serial`` selects the one-thread scatter assembly (else parallel
+    elements + node gather; the two give bit-identical forces). ``ppar`` (3, nt) the Prony terms
+    (g_i, k_i, tau_i) and ``prony`` their state (:mod:`detachwave.kernels.viscoelastic`); nt = 0
+    runs the elastic element. ``f_t`` (n_c, dim - 1) and ``fr`` (n_c, kernels.friction.N_STATE)
+    the friction forces and state of the candidates (:func:`contact_with_state`).
     ``clock`` = [t, dt, dt_prev, step]. On return ``v`` holds v_{n+1/2} of the last step and ``vn``
-    v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg hold the
-    energies at the start of the last step. Stops early when an element inverts (J <= 0 or NaN).
-    Inside the loop ``v`` and ``vn`` swap roles every step (no copy).
+    v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg/e_vd hold the
+    energies at the start of the last step. Inside the loop ``v`` and ``vn`` swap roles every step
+    (no copy).
     """
     taken = 0
     swapped = False
     sc_lists, sc_fresh = self_contact.load_lists(sc)   # self-contact candidates of the last call
-    mu, K, rho, cd, b1, b2 = par[P_MU], par[P_K], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
-    beta = par[P_BETA]
+    mu, bulk, rho, cd, b1, b2 = par[P_MU], par[P_BULK], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
+    stiffness_damping_time = par[P_STIFFNESS_DAMPING_TIME]
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
-        if ppar.shape[1] > 0 and serial:             # the Prony series (kernels/viscoelastic.py)
-            work = element_forces_scatter_prony(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
-                                                f_int, vis, e_work, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
-        elif serial:
-            work = element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
-                                          f_int, vis, e_work, J_el, e_strain, e_hg, e_vd)
+        if serial:
+            work, inverted = element_forces_scatter(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
+                                                    last, f_int, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
         else:
-            if ppar.shape[1] > 0:
-                element_forces_prony(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
-                                     fe, vis, e_work, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
-            else:
-                element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, beta, dt_avg, last,
-                               fe, vis, e_work, J_el, e_strain, e_hg, e_vd)
-            gather_q4(fe, node_ptr, node_slot, f_int)
-            work = 0.0
-            for e in range(e_work.shape[0]):         # ascending: the same sum as the scatter's
-                work += e_work[e]
+            work, inverted = element_forces(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
+                                            last, fe, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
+            gather(fe, node_ptr, node_slot, f_int)
         if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
             acc[A_VD] += 0.5 * dt_prev * work
-        if not np.min(J_el) > 0.0:
+        if inverted > 0:
             restore_roles(v, vn, swapped)
             self_contact.store_lists(sc, sc_lists)
             return -1 - taken
@@ -299,7 +308,7 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, e_
             contact_with_state(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                                status, f_n, f_t, acc, fr)
         finish_step(u, vn, vs, clock, acc)
-        v, vn = vn, v
+        v, vn = vn, v                               # roles swap, no copy (restored on return)
         swapped = not swapped
         taken += 1
     restore_roles(v, vn, swapped)

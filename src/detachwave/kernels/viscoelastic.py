@@ -41,8 +41,8 @@ balance closes exactly as before and ALLVD is the physical dissipation (exact in
 limit, to O(strain) in the instantaneous one, where the branch energies are the small-strain
 quadratic forms).
 
-State layout (float32, like the Q4 ``vis``: half the memory traffic; the stress is then exact to
-~6e-8 of itself): blocks of NB elements, rows RS apart (the layout of ``geo``). NC components per
+State layout (float32: half the memory traffic of float64; the stress is then exact to ~6e-8 of
+itself): blocks of NB elements, rows RS apart (the layout of ``geo``). NC components per
 stress (2D: S11, S22, S33, S12, p0 = 5; 3D: S11, S22, S33, S12, S13, S23, p0 = 7; without bulk
 terms, all k_i = 0, p0 is dropped: 4 and 6, :func:`n_components`): rows
 ``0..NC-1`` S0^n, rows ``NC (1 + i) + j`` h_i, row ``NC (1 + nt)`` the energy shift (J/m or J).
@@ -57,7 +57,7 @@ import math
 import numpy as np
 from numba import njit
 
-from detachwave.kernels.blocks import NB, RS, n_blocks, prefetch
+from detachwave.kernels.blocks import RS, from_blocks, n_blocks, prefetch
 
 STATE_DTYPE = np.float32
 NC_2D, NC_3D = 5, 7
@@ -105,18 +105,7 @@ def state(n_el: int, nc: int, nt: int) -> np.ndarray:
 
 def rows(st: np.ndarray, n_el: int, nc: int, nt: int) -> np.ndarray:
     """The state as (n_el, n_rows) float64 (a copy), for tests and diagnostics."""
-    nr = n_rows(nc, nt)
-    return st.reshape(-1, nr, RS)[:, :, :NB].transpose(0, 2, 1).reshape(-1, nr)[:n_el].astype(float)
-
-
-def from_rows(r: np.ndarray, nc: int, nt: int) -> np.ndarray:
-    """Inverse of :func:`rows`."""
-    ne, nr = r.shape[0], n_rows(nc, nt)
-    flat = np.zeros((n_blocks(ne) * NB, nr))
-    flat[:ne] = r
-    full = np.zeros((n_blocks(ne), RS, nr), STATE_DTYPE)
-    full[:, :NB] = flat.reshape(-1, NB, nr)
-    return full.transpose(0, 2, 1).reshape(-1).copy()
+    return from_blocks(st, n_el, n_rows(nc, nt))
 
 
 def energy_shift(st: np.ndarray, n_el: int, nc: int, nt: int) -> float:
@@ -149,6 +138,18 @@ def coefficients(ppar, dt):
         gs += ppar[0, i]
         ks += ppar[1, i]
     return c, (gam - gs, gamk - ks, gam, gamk)
+
+
+@njit(cache=True, inline="always")
+def shift_setup(st, nc, nt, ppar):
+    """For the element families' energy shift: the state's last row (a view of the block ``st``)
+    and the sums G = sum g_i, G_k = sum k_i."""
+    G = 0.0
+    Gk = 0.0
+    for i in range(nt):
+        G += ppar[0, i]
+        Gk += ppar[1, i]
+    return st[(nc * (1 + nt)) * RS:(nc * (1 + nt) + 1) * RS], G, Gk
 
 
 @njit(cache=True)

@@ -19,10 +19,12 @@ def _case(n_elements: int, threads: int):
     import numba
 
     from detachwave.integrate.explicit import Explicit
+    from detachwave.kernels import configure_threading
     from detachwave.material import NeoHookean
     from detachwave.mesh.generate import block
     from detachwave.model import build_model
 
+    configure_threading()                   # before numba launches its threads
     numba.set_num_threads(threads)
     ny = max(1, int(round(np.sqrt(n_elements / 4.0))))
     h = 0.01 / ny

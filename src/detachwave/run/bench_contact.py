@@ -19,9 +19,12 @@ def measure(repeats: int = 3, sliding_steps: int = 3000) -> dict:
 
     import detachwave as dw
     from detachwave.integrate.explicit import Explicit
+    from detachwave.kernels import configure_threading
+    from detachwave.kernels.step import P_B1, P_B2, P_STIFFNESS_DAMPING_TIME
     from detachwave.run.procedure import Run, run_loop
     from detachwave.run.setup import build
 
+    configure_threading()                   # before numba launches its threads
     numba.set_num_threads(1)
     free, full = [], []
     for r in range(repeats):
@@ -41,8 +44,8 @@ def measure(repeats: int = 3, sliding_steps: int = 3000) -> dict:
             wall = time.perf_counter() - t0
             full.append(setup.mesh.n_elements * (ig.steps - steps0) / wall)
             run.finish("benchmark")
-            bare = Explicit(setup.model, ig.dt, serial=True, bulk_viscosity=tuple(ig.par[[4, 5]]),
-                            stiffness_damping=float(ig.par[15]))
+            bare = Explicit(setup.model, ig.dt, serial=True, bulk_viscosity=tuple(ig.par[[P_B1, P_B2]]),
+                            stiffness_damping_time=float(ig.par[P_STIFFNESS_DAMPING_TIME]))
             bare.load_state({k: v for k, v in ig.state_arrays().items() if k not in ("status", "f_n", "f_t")} |
                             {"status": bare.status, "f_n": bare.f_n, "f_t": bare.f_t})
             bare.advance_to(np.inf, max_steps=2)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from detachwave.kernels import step as K
-from detachwave.kernels.surface import sample_surface
+from detachwave.kernels.surface import sample_line
 
 
 def has_detachment(in_contact: np.ndarray, height: np.ndarray, min_gap: float, min_nodes: int = 2) -> bool:
@@ -42,7 +42,7 @@ class FrameSampler:
 
     def __call__(self) -> dict:
         s, ig = self.setup, self.setup.integrator
-        length, scratch, self.min_dx, self.fold_at = sample_surface(
+        length, scratch, self.min_dx, self.fold_at = sample_line(
             s.mesh.nodes, ig.u, ig.status, s.bottom, s.grid, self.tol, self.contact, self.gap)
         scalars = ig.energies()
         scalars.update(

@@ -301,6 +301,9 @@ def set_threads(threads: int, n_elements: int = 0) -> int:
     (automatic) 2 threads from AUTO_PARALLEL_ELEMENTS elements on and 1 below (see there)."""
     import numba
 
+    from detachwave.kernels import configure_threading
+
+    configure_threading()                   # before numba launches its threads
     pool = numba.config.NUMBA_NUM_THREADS
     n = int(threads) if threads > 0 else (2 if n_elements >= AUTO_PARALLEL_ELEMENTS else 1)
     n = max(1, min(n, pool))

@@ -139,7 +139,7 @@ def build(config: Config) -> Setup:
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
                           damping=damping, damping_until=sched.slide_start,
-                          stiffness_damping=beta)
+                          stiffness_damping_time=beta)
     integrator.set_self_contact(self_contact)
     integrator.set_prony(prony_parameters(config.material.prony_g, config.material.prony_tau,
                                            config.material.prony_k))   # kernels/viscoelastic.py
