@@ -46,10 +46,7 @@ class Geometry(_Section):
 
     @model_validator(mode="after")
     def _check(self):
-        if self.element_size_far < self.element_size_contact:
-            raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
-                             f"element_size_contact ({self.element_size_contact})")
-        if self.kind == "mesh":
+        if self.kind == "mesh":          # the file sets the sizes: element_size_far, width, height... are unused
             from detachwave.mesh.importer import ROLES
             if not self.mesh_file:
                 raise ValueError("geometry.kind = 'mesh' needs geometry.mesh_file, the path of a mesh file "
@@ -59,6 +56,9 @@ class Geometry(_Section):
                 raise ValueError(f"mesh_sets has unknown roles {unknown}; allowed: {', '.join(ROLES)}, each "
                                  "mapped to a set name of the mesh file, e.g. {contact = \"bottom\", anchor = \"top\"}")
             return self
+        if self.element_size_far < self.element_size_contact:
+            raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
+                             f"element_size_contact ({self.element_size_contact})")
         if self.full_body:
             # the full half-disk / hemisphere: width and height are ignored (they size the caps and the block)
             if self.element_size_contact > self.radius / 8:
