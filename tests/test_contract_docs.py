@@ -78,7 +78,7 @@ def documented(page):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    from detachwave.run.setup3d import demo_base_3d
+    from detachwave.run.demo import demo_base_3d
     base = tmp_path_factory.mktemp("contract")
     dw.simulate(dw.load_config(overrides=SMALL_2D), base / "r2", progress=False, analyze=True)
     dw.simulate(dw.load_config(base=demo_base_3d(True), overrides=SMALL_3D), base / "r3", progress=False,

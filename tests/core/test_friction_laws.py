@@ -413,7 +413,7 @@ def test_run_reports_the_cohesive_zone(tmp_path, law, d_c, warns):
     import warnings
 
     import detachwave as dw
-    from detachwave.run.setup import tributary_lengths
+    from detachwave.mesh.body import tributary_lengths
 
     cfg = dw.load_config(None, overrides=SMALL + [f"contact.friction_law={law}",
                                                   f"contact.slip_weakening_distance={d_c}"])

@@ -29,7 +29,7 @@ def run2d(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def run3d(tmp_path_factory):
-    from detachwave.run.setup3d import demo_base_3d
+    from detachwave.run.demo import demo_base_3d
     out = tmp_path_factory.mktemp("cf") / "r3"
     dw.simulate(dw.load_config(base=demo_base_3d(True), overrides=SMALL_3D), out, progress=False, analyze=False)
     return out / "result.nc"

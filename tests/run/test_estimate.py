@@ -16,11 +16,8 @@ from detachwave.run.procedure import build
 
 
 def _built(config):
-    if config.geometry.dimension == 3:
-        from detachwave.mesh import generate3d
-        return generate3d.from_config(config.geometry)
-    from detachwave.mesh import generate
-    return generate.from_config(config.geometry)
+    from detachwave.mesh.body import build_mesh
+    return build_mesh(config.geometry)
 
 
 def test_default_config_estimate_within_10_percent_of_the_built_mesh():

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import detachwave as dw
-from detachwave.run.frames3d import FrameSampler3D
-from detachwave.run.setup3d import build3d
+from detachwave.run.frames import FrameSampler
+from detachwave.run.setup import build
 
 H = 1e-3                                                     # m, element size
 Z_COL = np.array([0.0, 0.0, 0.02, 0.15, 0.5]) * 1e-3         # m, column heights
@@ -24,7 +24,7 @@ def block_setup(tolerance: float):
         "geometry.kind='block'", "geometry.width=4e-3", "geometry.depth=2e-3", "geometry.height=2e-3",
         f"geometry.element_size_contact={H}", f"geometry.element_size_far={H}",
         "output.kymograph_spacing=5e-4", f"output.contact_tolerance={tolerance}"])
-    return build3d(config)
+    return build(config)
 
 
 def set_state(setup, z_col, status_col):
@@ -46,7 +46,7 @@ def sampled(request):
     setup = block_setup(request.param)
     set_state(setup, Z_COL, STATUS_COL)
     status_before = setup.integrator.status.copy()
-    sampler = FrameSampler3D(setup)
+    sampler = FrameSampler(setup)
     record = sampler()
     return request.param, setup, sampler, record, status_before
 
@@ -103,7 +103,7 @@ def test_zero_tolerance_is_exactly_the_raw_status(tolerance):
     tol > 0 sees the whole 8 mm^2 bottom in contact."""
     setup = block_setup(tolerance)
     set_state(setup, np.full(5, -1e-7), np.zeros(5, np.int64))
-    sampler = FrameSampler3D(setup)
+    sampler = FrameSampler(setup)
     record = sampler()
     on = 1.0 if tolerance > 0 else 0.0
     assert record["contact_area"] == pytest.approx(on * 8e-6, rel=1e-12, abs=0.0)

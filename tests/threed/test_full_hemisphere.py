@@ -15,7 +15,8 @@ import detachwave as dw
 from detachwave.mesh.generate3d import hemisphere
 from detachwave.mesh.quality import element_quality, mesh_quality
 from detachwave.model3d import h8_geometry
-from detachwave.run.frames3d import FACES, bottom_faces
+from detachwave.mesh.body import surface_quads as bottom_faces
+from detachwave.mesh.mesh import HEX_FACES as FACES
 
 R = 0.020
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from detachwave.config.load import load_config
-from detachwave.run.frames3d import FrameSampler3D
-from detachwave.run.setup3d import build3d
+from detachwave.run.frames import FrameSampler
+from detachwave.run.setup import build
 
 
 @pytest.mark.slow
@@ -21,8 +21,8 @@ def test_hertz_contact_radius():
         # kymographs) inflates the area by ~13 % at this mesh and is not Hertz's contact
         "output": {"frame_interval": 1e-5, "contact_tolerance": 0.0},
     })
-    setup = build3d(cfg)
-    sample = FrameSampler3D(setup)
+    setup = build(cfg)
+    sample = FrameSampler(setup)
     setup.integrator.advance_to(setup.schedule.end)
     s = sample()
     a = np.sqrt(s["contact_area"] / np.pi)

@@ -3,7 +3,7 @@ recorder closes and reopens its file there), and resume after a kill-like stop."
 import numpy as np
 
 import detachwave as dw
-from detachwave.run.setup3d import demo_base_3d
+from detachwave.run.demo import demo_base_3d
 
 SMALL = ["geometry.element_size_contact=6e-4", "geometry.element_size_far=2e-3",
          "loading.indentation_time=4e-4", "loading.hold_time=2e-4", "loading.sliding_time=3e-4",

@@ -65,17 +65,25 @@ class Body:
 
     def tributary(self) -> np.ndarray:
         """Reference tributary measure of each contact node (n_c,): in 2D half the x-extent of the
-        two neighbouring segments (m), in 3D a quarter of the area of each face to each of its
-        corners (m^2)."""
+        two neighbouring segments (m, :func:`tributary_lengths`), in 3D a quarter of the area of
+        each face to each of its corners (m^2)."""
         x = self.mesh.nodes[self.contact]
-        f = self.contact_faces
         if self.dim == 2:
-            measure = np.abs(x[f[:, 1], 0] - x[f[:, 0], 0])
-        else:
-            measure = 0.5 * np.linalg.norm(np.cross(x[f[:, 2]] - x[f[:, 0]], x[f[:, 3]] - x[f[:, 1]]), axis=1)
+            return tributary_lengths(x[:, 0])
+        f = self.contact_faces
+        area = 0.5 * np.linalg.norm(np.cross(x[f[:, 2]] - x[f[:, 0]], x[f[:, 3]] - x[f[:, 1]]), axis=1)
         trib = np.zeros(self.contact.size)
-        np.add.at(trib, f, np.repeat(measure[:, None] / f.shape[1], f.shape[1], axis=1))
+        np.add.at(trib, f, np.repeat(0.25 * area[:, None], 4, axis=1))
         return trib
+
+
+def tributary_lengths(x: np.ndarray) -> np.ndarray:
+    """Half the sum of the neighbouring segments' x-extents of boundary nodes at positions x (m)."""
+    seg = np.abs(np.diff(x))
+    trib = np.zeros(x.size)
+    trib[:-1] += 0.5 * seg
+    trib[1:] += 0.5 * seg
+    return trib
 
 
 def _positions(within: np.ndarray, ids: np.ndarray, n_nodes: int) -> np.ndarray:
@@ -142,6 +150,17 @@ BUILDERS: dict[str, Callable[..., Body]] = {
 }
 
 
+
+def imported_body(geometry, mesh=None) -> Body:
+    """The body of a user's mesh (``geometry.kind = "mesh"``: ``geometry.mesh_file``, or the
+    meshio.Mesh ``mesh``), checked and placed on the substrate by :mod:`detachwave.mesh.importer`."""
+    from detachwave.mesh.importer import from_geometry
+    return Body(**from_geometry(geometry, mesh).body_fields(), kind="mesh")
+
+
+BUILDERS["mesh"] = imported_body
+
+
 def build_body(geometry) -> Body:
     """The body a :class:`~detachwave.config.schema.Geometry` section asks for."""
     if geometry.kind not in BUILDERS:
@@ -150,5 +169,7 @@ def build_body(geometry) -> Body:
 
 
 def build_mesh(geometry) -> Mesh:
-    """The mesh alone of a generated geometry kind (cost estimates, tests)."""
-    return MESHES[geometry.kind](geometry)
+    """The mesh alone of a Geometry section (cost estimates, tests)."""
+    if geometry.kind in MESHES:
+        return MESHES[geometry.kind](geometry)
+    return build_body(geometry).mesh

@@ -238,16 +238,3 @@ def block(width: float, height: float, h: float, origin: tuple[float, float] = (
     y = origin[1] + np.linspace(0.0, height, ny + 1)
     X, Y = np.meshgrid(x, y)
     return _structured(np.stack([X, Y], axis=-1), nx, ny)
-
-
-def from_config(geometry) -> Mesh:
-    """The mesh a :class:`~detachwave.config.schema.Geometry` section asks for."""
-    g = geometry
-    if g.kind == "half_disk":
-        return half_disk(g.radius, g.element_size_contact, g.element_size_far, g.fine_zone_width, g.grading)
-    if g.kind == "half_disk_cap":
-        return half_disk_cap(g.radius, g.width, g.height, g.element_size_contact, g.element_size_far,
-                             g.fine_zone_width, g.grading)
-    if g.kind == "block":
-        return block(g.width, g.height, g.element_size_contact, origin=(-g.width / 2, 0.0))
-    raise ValueError(f"unknown geometry kind {g.kind!r}")

@@ -209,16 +209,3 @@ def block3d(width: float, depth: float, height: float, h: float,
     sets = _named_sets(nodes, np.arange(n_p), np.arange(n_p) + nz * n_p, np.unique(np.concatenate(lateral)), tol)
     sets.update(left=lateral[0], right=lateral[1], front=lateral[2], back=lateral[3])
     return Mesh(nodes, elements, sets)
-
-
-def from_config(geometry) -> Mesh:
-    """The 3D mesh a :class:`~detachwave.config.schema.Geometry` section asks for."""
-    g = geometry
-    if g.kind == "hemisphere":
-        return hemisphere(g.radius, g.element_size_contact, g.element_size_far, g.fine_zone_width, g.grading)
-    if g.kind == "hemisphere_cap":
-        return hemisphere_cap(g.radius, g.width, g.height, g.element_size_contact, g.element_size_far,
-                              g.fine_zone_width, g.grading)
-    if g.kind == "block":
-        return block3d(g.width, g.depth, g.height, g.element_size_contact)
-    raise ValueError(f"geometry kind {g.kind!r} is not a 3D geometry")

@@ -150,18 +150,12 @@ def register(app: typer.Typer) -> None:
              dry_run: bool = typer.Option(False, "--dry-run", help="Print the cost estimate and stop.")) -> None:
         """Run the paper's 2D case (no files needed), write its run folder and a kymograph figure."""
         from detachwave.config.load import load_config
+        from detachwave.run.demo import demo_base
         if sound:       # the squeak: a longer slide on the coarse mesh (detachwave.sound.commands)
             from detachwave.sound.commands import sound_demo_base
             config = load_config(base=sound_demo_base(quick, three_d))
-        elif three_d:
-            try:
-                from detachwave.run.setup3d import demo_base_3d
-            except ImportError:
-                raise UserInputError("--3d: the 3D model is not available in this version") from None
-            config = load_config(base=demo_base_3d(quick))
         else:
-            from detachwave.run.demo import demo_base
-            config = load_config(base=demo_base(quick))
+            config = load_config(base=demo_base(quick, three_d))
         if dry_run:
             _print_estimate(config)
             return

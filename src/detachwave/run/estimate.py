@@ -18,8 +18,8 @@ and as a last resort from its area (volume) at the geometric mean element size.
 Constants (measured, see there):
 
 * throughput, one core: 40e6 Q4 element-cycles/s (``detachwave bench``, benchmarks/bench_q4.py:
-  44 M at 40k elements with the SIMD-block kernels, the comment on AUTO_PARALLEL_ELEMENTS in
-  :mod:`detachwave.run.procedure`) and 10e6 H8 element-cycles/s (benchmarks/bench_h8.py, 9.4-10.5 M
+  44 M at 40k elements with the SIMD-block kernels, the docstring of
+  :func:`detachwave.run.procedure.set_threads`) and 10e6 H8 element-cycles/s (benchmarks/bench_h8.py, 9.4-10.5 M
   at 50k-800k elements, docs/3d.md);
 * memory: the peak traced by tracemalloc while :func:`detachwave.run.procedure.build` makes the
   setup (mesh, model, integrator and its block buffers): 600 B per Q4 element (9.8k and 31k
@@ -214,11 +214,8 @@ def _build_mesh(config: Config, scale: float = 1.0):
     g = config.geometry
     g2 = g.model_copy(update={"element_size_contact": g.element_size_contact * scale,
                               "element_size_far": g.element_size_far * scale})
-    if g.dimension == 3:
-        from detachwave.mesh import generate3d
-        return generate3d.from_config(g2)
-    from detachwave.mesh import generate
-    return generate.from_config(g2)
+    from detachwave.mesh.body import build_mesh
+    return build_mesh(g2)
 
 
 def _build_counts(config: Config, scale: float = 1.0) -> tuple[int, int]:
@@ -295,10 +292,10 @@ def mesh_counts(config: Config) -> tuple[int, int, str]:
 
 def time_step_of(config: Config) -> float:
     """Estimated time step (s): see the module docstring."""
-    from detachwave.run.setup import material_of
+    from detachwave.material import NeoHookean
     sv, g = config.solver, config.geometry
     dim = g.dimension
-    c_p = material_of(config).wave_speeds().longitudinal
+    c_p = NeoHookean.from_config(config.material).speeds.longitudinal
     shape = 1.0 if g.kind == "block" else STEP_SHAPE_FACTOR[dim]
     length = shape * g.element_size_contact / math.sqrt(dim)
     xi = sv.bulk_viscosity_linear + sv.mesh_damping_ratio

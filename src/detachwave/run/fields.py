@@ -22,34 +22,21 @@ def neo_hookean_cauchy(material, F: np.ndarray) -> np.ndarray:
     return tau / J[:, None, None]
 
 
-def cauchy_stress_q4(model, u: np.ndarray) -> np.ndarray:
-    """Cauchy stress (Pa) at the Q4 centroids, (n_el, 3, 3), plane strain (F33 = 1).
+def cauchy_stress(model, u: np.ndarray) -> np.ndarray:
+    """Cauchy stress (Pa) at the element centroids (n_el, 3, 3), from the one-point
+    (uniform-gradient) deformation gradient ``F_ij = sum_A x_Ai B_jA`` the kernels use (exact for a
+    homogeneous deformation); in 2D plane strain (F33 = 1).
 
-    model : the 2D :class:`~detachwave.model.Model`; u : (n_nodes, 2) displacements (m).
+    model : the Q4 or H8 model (:func:`detachwave.model.build_model`); u : (n_nodes, dim) displacements (m).
     """
-    mesh = model.mesh
-    x = (mesh.nodes + u)[mesh.elements]                          # (ne, 4, 2)
-    F = np.zeros((mesh.n_elements, 3, 3))
-    F[:, :2, :2] = np.einsum("eai,eja->eij", x, model.B)
-    F[:, 2, 2] = 1.0
+    mesh, dim = model.mesh, model.dim
+    x = (mesh.nodes + u)[mesh.elements]                          # (ne, n_per, dim)
+    F = np.tile(np.eye(3), (mesh.n_elements, 1, 1))
+    F[:, :dim, :dim] = np.einsum("eai,eja->eij", x, model.B)
     return neo_hookean_cauchy(model.material, F)
 
 
-def cauchy_stress_h8(model, u: np.ndarray) -> np.ndarray:
-    """Cauchy stress (Pa) at the H8 centroids, (n_el, 3, 3).
-
-    model : the :class:`~detachwave.model3d.Model3D`; u : (n_nodes, 3) displacements (m). F is the
-    one-point (uniform-gradient) deformation gradient ``F_ij = sum_A x_Ai B_jA`` the H8 kernel uses,
-    exact for a homogeneous deformation on any hexahedron.
-    """
-    mesh = model.mesh
-    x = (mesh.nodes + u)[mesh.elements]                          # (ne, 8, 3)
-    return neo_hookean_cauchy(model.material, np.einsum("eai,eja->eij", x, model.B))
-
-
-def cauchy_stress(model, u: np.ndarray) -> np.ndarray:
-    """Cauchy stress (Pa) at the element centroids (n_el, 3, 3): H8 or Q4 by the element type."""
-    return (cauchy_stress_h8 if model.mesh.elements.shape[1] == 8 else cauchy_stress_q4)(model, u)
+CELL_TYPES = {2: "quad", 3: "hexahedron"}        # VTK cells of the Q4 / H8 meshes (the H8 node order is VTK's)
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -64,7 +51,7 @@ class FieldWriter:
         self.setup = setup
         self.entries: list[tuple[float, str]] = []
         self.points = _pad3(setup.mesh.nodes)
-        self.cell_type = "quad" if setup.mesh.elements.shape[1] == 4 else "hexahedron"
+        self.cell_type = CELL_TYPES[setup.body.dim]
 
     def write(self) -> None:
         s, ig = self.setup, self.setup.integrator

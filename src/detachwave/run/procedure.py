@@ -14,25 +14,18 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-import detachwave
-from detachwave.config.load import to_toml
+from detachwave._version import __version__
+from detachwave.config.load import load_config, to_toml
 from detachwave.config.schema import Config
 from detachwave.errors import SimulationUnstable, UserInputError
 from detachwave.kernels import self_contact as SC
 from detachwave.run import checkpoint
+from detachwave.run.contact_maps import ContactMapSampler, ContactMapSeries
 from detachwave.run.frames import FrameSampler, has_detachment
 from detachwave.run.recorder import Recorder, open_result
-from detachwave.run.setup import Setup, build as build_2d
+from detachwave.run.setup import Setup, build
 
 RESULT = "result.nc"
-
-
-def build(config: Config) -> Setup:
-    """The setup of a 2D (half_disk, block) or 3D (hemisphere, block with depth) run."""
-    if config.geometry.dimension == 3:
-        from detachwave.run.setup3d import build3d
-        return build3d(config)
-    return build_2d(config)
 
 
 def git_hash() -> str:
@@ -44,7 +37,12 @@ def git_hash() -> str:
         return "unknown"
 
 
+ELEMENT_NAMES = {2: "CPE4R-like Q4 (one point, FB hourglass)", 3: "C3D8R-like H8 (one point, FB hourglass)"}
+
+
 def provenance(setup: Setup) -> dict:
+    """The result's global attributes (``stiffness_damping`` is the results contract's name of the
+    mesh damping's stiffness_damping_time, s)."""
     c, mat = setup.config, setup.model.material
     ws = mat.wave_speeds()
     return dict(
@@ -53,11 +51,10 @@ def provenance(setup: Setup) -> dict:
         bulk_to_shear_ratio=mat.bulk_to_shear_ratio, density=mat.density,
         compressibility_input=next(k for k in ("poisson_ratio", "bulk_to_shear_ratio", "d1")
                                    if getattr(c.material, k) is not None),
-        sliding_velocity=c.loading.sliding_velocity, dimension=setup.mesh.dim,
-        element=("C3D8R-like H8 (one point, FB hourglass)" if setup.mesh.dim == 3
-                 else "CPE4R-like Q4 (one point, FB hourglass)"),
+        sliding_velocity=c.loading.sliding_velocity, dimension=setup.body.dim,
+        element=ELEMENT_NAMES[setup.body.dim],
         time_step=setup.integrator.dt, stable_time_step=setup.stable_step,
-        stiffness_damping=setup.stiffness_damping, mesh_damping_ratio=c.solver.mesh_damping_ratio,
+        stiffness_damping=setup.stiffness_damping_time, mesh_damping_ratio=c.solver.mesh_damping_ratio,
         contact_gap_tolerance=c.output.contact_tolerance * c.geometry.element_size_contact,
         penalty_time_step=setup.penalty_step if np.isfinite(setup.penalty_step) else -1.0,
         n_elements=setup.mesh.n_elements, n_nodes=setup.mesh.n_nodes,
@@ -69,7 +66,7 @@ def provenance(setup: Setup) -> dict:
         normal_stress_regularization=c.contact.normal_stress_regularization,
         normal_stress_reference_velocity=c.contact.normal_stress_reference_velocity,
         cohesive_zone_length=np.nan, cohesive_zone_elements=np.nan, cohesive_zone_normal_stress=np.nan,
-        detachwave_version=detachwave.__version__, git_hash=git_hash(), config=to_toml(c),
+        detachwave_version=__version__, git_hash=git_hash(), config=to_toml(c),
         wall_time=0.0, termination="running",
     )
 
@@ -87,11 +84,7 @@ class Run:
 
     def __init__(self, setup: Setup, out_dir: Path, resume: bool = False):
         self.setup, self.out_dir = setup, Path(out_dir)
-        if setup.mesh.dim == 3:
-            from detachwave.run.frames3d import FrameSampler3D
-            self.sample = FrameSampler3D(setup)
-        else:
-            self.sample = FrameSampler(setup)
+        self.sample = FrameSampler(setup)
         self.frame_index = 0
         self.snapshots: dict[str, tuple[float, np.ndarray]] = {}
         self.recent = deque(maxlen=6)        # (time, f_n) of the last frames: "before the first wave"
@@ -123,16 +116,15 @@ class Run:
                 self.fields.entries = list(state["field_entries"])
                 self.next_field = state["next_field"]
             self.recorder = Recorder(path, setup.grid, {}, setup.config.output.flush_frames,
-                                     dim=setup.mesh.dim, resume_frames=state["n_frames"])
+                                     dim=setup.body.dim, resume_frames=state["n_frames"])
             self.resumed = True
         else:
             (self.out_dir / "config.toml").write_text(to_toml(setup.config))
             self.recorder = Recorder(path, setup.grid, provenance(setup), setup.config.output.flush_frames,
-                                     dim=setup.mesh.dim)
+                                     dim=setup.body.dim)
         self.maps, self.next_map = None, 0.0
         o = setup.config.output
-        if setup.mesh.dim == 3 and o.contact_map_interval > 0:
-            from detachwave.run.frames3d import ContactMapSampler, ContactMapSeries
+        if setup.body.dim == 3 and o.contact_map_interval > 0:       # 3D: the contact maps for movies
             self.maps = ContactMapSeries(self.recorder, ContactMapSampler(setup, o.contact_map_spacing))
             self.next_map = self.maps.n_maps * o.contact_map_interval
 
@@ -204,7 +196,7 @@ class Run:
         sc = self.setup.integrator.self_contact
         active = bool(sc.state[SC.S_ACTIVE] > 0)
         if active and not self.sc_active:
-            dim = self.setup.mesh.dim
+            dim = self.setup.body.dim
             self.sc_events.append((self.setup.integrator.time,
                                    *(float(v) for v in sc.state[SC.S_LAST_X:SC.S_LAST_X + dim])))
         self.sc_active = active
@@ -213,7 +205,7 @@ class Run:
         """The run's self-contact record: first contact (time s, x, y[, z] m, from the step loop; -1 /
         NaN without one), the number of onsets seen at frames with their times and positions, and
         the deepest penetration (m) and its fraction of the element size."""
-        sc, dim = self.setup.integrator.self_contact, self.setup.mesh.dim
+        sc, dim = self.setup.integrator.self_contact, self.setup.body.dim
         first = sc.state[SC.S_FIRST_T]
         names = "xyz"[:dim]
         ev = np.array(self.sc_events, float).reshape(-1, dim + 1)
@@ -289,24 +281,19 @@ def run_loop(run: Run, progress=None) -> str:
             last_ckpt = _time.perf_counter()
 
 
-# automatic threads: 2 from this many elements on. With the SIMD-block kernels one thread ran at
-# 44 M element-cycles/s at 40k Q4 elements here and two at 20 M (benchmarks/bench_q4.py, 2-vCPU
-# machine with another process on the second vCPU), so the automatic choice is one thread;
-# ``solver.threads = 2`` opts in where a second core is free.
-AUTO_PARALLEL_ELEMENTS = 2 ** 62
-
-
-def set_threads(threads: int, n_elements: int = 0) -> int:
-    """numba threads for the run, never more than numba's pool: ``threads``, or when 0
-    (automatic) 2 threads from AUTO_PARALLEL_ELEMENTS elements on and 1 below (see there)."""
+def set_threads(threads: int) -> int:
+    """numba threads for the run, never more than numba's pool: ``threads``, or 1 when 0
+    (automatic). No automatic second thread: with the SIMD-block kernels one thread ran at 44 M
+    element-cycles/s at 40k Q4 elements and two at 20 M (benchmarks/bench_q4.py, a 2-vCPU machine
+    with another process on the second vCPU); ``solver.threads = 2`` opts in where a second core
+    is free."""
     import numba
 
     from detachwave.kernels import configure_threading
 
     configure_threading()                   # before numba launches its threads
     pool = numba.config.NUMBA_NUM_THREADS
-    n = int(threads) if threads > 0 else (2 if n_elements >= AUTO_PARALLEL_ELEMENTS else 1)
-    n = max(1, min(n, pool))
+    n = max(1, min(int(threads) if threads > 0 else 1, pool))
     numba.set_num_threads(n)
     return n
 
@@ -320,7 +307,7 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
     unstable; Ctrl-C closes the file cleanly (termination 'interrupted') and re-raises.
     """
     if isinstance(config, (str, Path)):
-        config = detachwave.load_config(config)
+        config = load_config(config)
     out_dir = Path(out_dir)
     from detachwave.run.estimate import check_fits
     check_fits(config)                  # from the config alone: refuse what would not fit in memory
@@ -337,7 +324,7 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
         config = config.model_copy(update={"loading": replace_loading(config, depth, ld.normal_force,
                                                                         ld.mean_pressure)})
     setup = build(config)
-    setup.integrator.serial = set_threads(config.solver.threads, setup.mesh.n_elements) == 1
+    setup.integrator.serial = set_threads(config.solver.threads) == 1
     run = Run(setup, out_dir, resume=resume)
     if target:
         run.recorder.set_attrs(**target)
@@ -359,8 +346,5 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
 
 
 def _analyze(ds: xr.Dataset, out_dir: Path, figure_format: str = "png") -> None:
-    try:
-        from detachwave.analysis import analyze as _an, write_outputs
-    except ImportError:
-        return
+    from detachwave.analysis import analyze as _an, write_outputs
     write_outputs(_an(ds), ds, out_dir, figure_format=figure_format)

@@ -15,7 +15,6 @@ from detachwave import contract as C
 
 # the contract's tables by name (units are the 2D ones; the recorder writes the 3D ones in 3D)
 SCALARS = {v.name: (v.units, v.long_name) for v in C.TIME_SERIES if v.when == "always"}
-SCALARS_3D = {v.name: (v.units, v.long_name) for v in C.TIME_SERIES if v.when == "3d"}
 FIELDS = {v.name: (v.units, v.long_name) for v in C.FIELDS}
 SNAPSHOTS = C.SNAPSHOTS
 

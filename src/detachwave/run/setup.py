@@ -1,5 +1,8 @@
-"""From a resolved config to a ready integrator: mesh, model, time step, the two-step procedure's
-boundary conditions (indentation of the anchored top, then the sliding substrate)."""
+"""From a resolved config to a ready integrator, in 2D and 3D alike: the body (:func:`~detachwave.mesh.body.build_body`:
+mesh, contact surface, anchor, kymograph line), the model, the time step and the two-step
+procedure's boundary conditions (indentation of the anchor along -y in 2D, -z in 3D, then the
+substrate sliding along +x). Nothing here depends on the kind of body, and the dimension only
+through ``body.dim``."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,9 +15,10 @@ from detachwave.integrate.explicit import ContactSpec, Explicit, Prescribed
 from detachwave.kernels.self_contact import SelfContact
 from detachwave.kernels.viscoelastic import prony_parameters
 from detachwave.material import NeoHookean
-from detachwave.mesh import generate
+from detachwave.mesh.body import Body, build_body
 from detachwave.mesh.mesh import Mesh
-from detachwave.model import Model, build_model
+from detachwave.model import build_model
+from detachwave.model_base import ElementModel
 
 
 @dataclass(frozen=True)
@@ -29,23 +33,34 @@ class Schedule:
 @dataclass
 class Setup:
     config: Config
-    mesh: Mesh
-    model: Model
+    body: Body                  # mesh and node sets (mesh/body.py)
+    model: ElementModel         # Q4 or H8 model, with the run's one material
     integrator: Explicit
     schedule: Schedule
-    bottom: np.ndarray          # bottom node ids, sorted by reference x
-    tracked: int                # bottom node that starts at the contact centre
     grid: np.ndarray            # kymograph x grid (m)
     stable_step: float          # s, elastic stable step (with bulk viscosity), before safety
     penalty_step: float         # s, stable step with the penalty springs (substrate, self-contact; inf for none)
-    stiffness_damping: float    # s, beta of the Kelvin-Voigt damping
+    stiffness_damping_time: float   # s, t_d of the Kelvin-Voigt mesh damping (mesh_damping_ratio x L_min / c_p)
     quality: dict
+
+    @property
+    def mesh(self) -> Mesh:
+        return self.body.mesh
+
+    @property
+    def bottom(self) -> np.ndarray:
+        """Contact-surface node ids (the substrate's candidates), sorted by reference x."""
+        return self.body.contact
+
+    @property
+    def tracked(self) -> int:
+        """The contact node that starts at the contact centre."""
+        return self.body.tracked
 
 
 def material_of(config: Config) -> NeoHookean:
-    m = config.material
-    return NeoHookean.from_inputs(m.youngs_modulus, m.density, poisson_ratio=m.poisson_ratio,
-                                  bulk_to_shear_ratio=m.bulk_to_shear_ratio, d1=m.d1)
+    """The run's material (its wave speeds computed once, with it)."""
+    return NeoHookean.from_config(config.material)
 
 
 def schedule_of(config: Config) -> Schedule:
@@ -53,15 +68,6 @@ def schedule_of(config: Config) -> Schedule:
     slide_start = ld.indentation_time + ld.hold_time
     end = slide_start + (ld.ramp_time + ld.sliding_time if ld.sliding_velocity != 0 else 0.0)
     return Schedule(ld.indentation_time, slide_start, end)
-
-
-def tributary_lengths(x: np.ndarray) -> np.ndarray:
-    """Half the sum of the neighbouring segment lengths of boundary nodes at positions x (m)."""
-    seg = np.abs(np.diff(x))
-    trib = np.zeros(x.size)
-    trib[:-1] += 0.5 * seg
-    trib[1:] += 0.5 * seg
-    return trib
 
 
 def contact_spec(config: Config, material: NeoHookean, bottom: np.ndarray, tributary: np.ndarray,
@@ -78,27 +84,29 @@ def contact_spec(config: Config, material: NeoHookean, bottom: np.ndarray, tribu
                        normal_stress_reference_velocity=ct.normal_stress_reference_velocity)
 
 
-def stable_steps(config: Config, model, contact: ContactSpec, bottom: np.ndarray) -> tuple[float, float, float]:
-    """(beta of the mesh damping (s), elastic stable step (s), stable step with the penalty
-    springs (s, inf for kinematic contact)), before the safety factor."""
+def stable_steps(config: Config, model, contact: ContactSpec) -> tuple[float, float, float]:
+    """(the mesh damping's stiffness_damping_time t_d = mesh_damping_ratio x L_min / c_p (s), the
+    elastic stable step (s), the stable step with the penalty springs (s, inf for kinematic
+    contact)), before the safety factor."""
     sv = config.solver
-    beta = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
-    stable = model.stable_time_step(sv.bulk_viscosity_linear, beta)
+    damping_time = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
+    stable = model.stable_time_step(sv.bulk_viscosity_linear, damping_time)
     penalty_step = np.inf
     if contact.penalty_stiffness > 0:
-        omega_pen = np.sqrt(np.max(contact.penalty_stiffness * contact.tributary / model.mass[bottom]))
+        omega_pen = np.sqrt(np.max(contact.penalty_stiffness * contact.tributary / model.mass[contact.nodes]))
         penalty_step = 2.0 / np.sqrt((2.0 / stable) ** 2 + omega_pen ** 2)
-    return beta, stable, penalty_step
+    return damping_time, stable, penalty_step
 
 
-def self_contact_of(config: Config, mesh: Mesh, model, stable: float, penalty_step: float,
-                    anchored: np.ndarray) -> tuple[SelfContact, float]:
-    """The free surface's self-contact (contact.self_contact; the ``anchored`` nodes' facets left
-    out) and the stable step (s) with all penalty springs: 2 / sqrt(w^2 + w_sc^2), w = 2 / (step
-    without it), w_sc^2 from :meth:`SelfContact.omega2` (automatic stiffness: x 1/sqrt(1 + r))."""
+def self_contact_of(config: Config, body: Body, model, stable: float, penalty_step: float) -> tuple[SelfContact, float]:
+    """The free surface's self-contact (contact.self_contact; the facets of
+    ``body.self_contact_exclude`` left out) and the stable step (s) with all penalty springs:
+    2 / sqrt(w^2 + w_sc^2), w = 2 / (step without it), w_sc^2 from :meth:`SelfContact.omega2`
+    (automatic stiffness: x 1/sqrt(1 + r))."""
+    mesh = body.mesh
     if not config.contact.self_contact:
         return SelfContact.off(mesh.dim), penalty_step
-    sc = SelfContact(mesh.nodes, mesh.elements, model.mass, stable, exclude=anchored,
+    sc = SelfContact(mesh.nodes, mesh.elements, model.mass, stable, exclude=body.self_contact_exclude,
                      stiffness=config.contact.self_contact_stiffness)
     w = 2.0 / min(stable, penalty_step)
     return sc, 2.0 / np.sqrt(w * w + sc.omega2())
@@ -117,34 +125,45 @@ def time_step(config: Config, stable: float, penalty_step: float, c_p: float) ->
     return sv.time_step
 
 
-def build(config: Config) -> Setup:
-    """Everything a run needs, validated (bad input -> UserInputError naming the key)."""
-    mesh = generate.from_config(config.geometry)
-    quality = mesh.check()
-    material = material_of(config)
-    model = build_model(mesh, material, config.solver.hourglass_stiffness)
-    sched = schedule_of(config)
-    bottom = mesh.boundary("bottom")
-    top = mesh.boundary("top")
-    ld, sv = config.loading, config.solver
+def indentation(body: Body, depth: float, duration: float) -> Prescribed:
+    """The anchor held in the substrate's plane and driven by a smooth step to ``depth`` (m) along
+    the normal -(dim - 1) over ``duration`` (s), then held there."""
+    normal = body.dim - 1
+    held = Prescribed.empty()
+    for d in range(normal):
+        held = held + Prescribed.of(body.anchor, d, 0.0)
+    return held + Prescribed.of(body.anchor, normal, -depth, kind=0, t0=0.0, t1=duration)
 
-    presc = (Prescribed.of(top, 0, 0.0) +
-             Prescribed.of(top, 1, -ld.indentation_depth, kind=0, t0=0.0, t1=ld.indentation_time))
-    trib = tributary_lengths(mesh.nodes[bottom, 0])
-    contact = contact_spec(config, material, bottom, trib, sched)
-    beta, stable, penalty_step = stable_steps(config, model, contact, bottom)
-    self_contact, penalty_step = self_contact_of(config, mesh, model, stable, penalty_step, top)
+
+def kymograph_grid(body: Body, spacing: float) -> np.ndarray:
+    """The uniform lab-frame x grid (m) of the kymograph: ``spacing`` apart, symmetric about 0,
+    covering the kymograph line's reference extent."""
+    half = np.abs(body.mesh.nodes[body.line, 0]).max()
+    n_half = int(np.floor(half / spacing + 1e-9))
+    return spacing * np.arange(-n_half, n_half + 1)
+
+
+def build(config: Config, body: Body | None = None) -> Setup:
+    """Everything a run needs, validated (bad input -> UserInputError naming the key); ``body``
+    defaults to the one of ``config.geometry``."""
+    body = build_body(config.geometry) if body is None else body
+    quality = body.mesh.check()
+    material = material_of(config)
+    ld, sv = config.loading, config.solver
+    model = build_model(body.mesh, material, sv.hourglass_stiffness)
+    sched = schedule_of(config)
+    presc = indentation(body, ld.indentation_depth, ld.indentation_time)
+    contact = contact_spec(config, material, body.contact, body.tributary(), sched)
+    damping_time, stable, penalty_step = stable_steps(config, model, contact)
+    self_contact, penalty_step = self_contact_of(config, body, model, stable, penalty_step)
     dt = time_step(config, stable, penalty_step, model.dilatational_speed)
-    damping = ld.indentation_damping
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
-                          damping=damping, damping_until=sched.slide_start,
-                          stiffness_damping_time=beta)
+                          damping=ld.indentation_damping, damping_until=sched.slide_start,
+                          stiffness_damping_time=damping_time)
     integrator.set_self_contact(self_contact)
     integrator.set_prony(prony_parameters(config.material.prony_g, config.material.prony_tau,
                                            config.material.prony_k))   # kernels/viscoelastic.py
-    half = mesh.nodes[bottom, 0].max()
-    n_half = int(np.floor(half / config.output.kymograph_spacing + 1e-9))
-    grid = config.output.kymograph_spacing * np.arange(-n_half, n_half + 1)
-    tracked = int(bottom[np.argmin(np.abs(mesh.nodes[bottom, 0]))])
-    return Setup(config, mesh, model, integrator, sched, bottom, tracked, grid, stable, penalty_step, beta, quality)
+    return Setup(config=config, body=body, model=model, integrator=integrator, schedule=sched,
+                 grid=kymograph_grid(body, config.output.kymograph_spacing), stable_step=stable,
+                 penalty_step=penalty_step, stiffness_damping_time=damping_time, quality=quality)

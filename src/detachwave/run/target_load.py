@@ -11,15 +11,14 @@ import numpy as np
 
 from detachwave.config.schema import Config
 from detachwave.errors import UserInputError
-from detachwave.kernels import step as K
+from detachwave.kernels.step import A_FN
+from detachwave.run.setup import build
 
 
 def force_at_depth(config: Config, depth: float) -> tuple[float, float]:
     """Mean normal force (N/m in 2D, N in 3D) and contact size (length m in 2D, area m^2 in 3D,
     from the contact's extent along x: pi (extent/2)^2) over the last 10 % of the hold after
     indenting by ``depth`` (m)."""
-    from detachwave.run.procedure import build
-
     cfg = config.model_copy(update={"loading": replace_loading(config, depth, 0.0)})
     setup = build(cfg)
     ig, sched = setup.integrator, setup.schedule
@@ -28,10 +27,10 @@ def force_at_depth(config: Config, depth: float) -> tuple[float, float]:
     x = setup.mesh.nodes[setup.bottom, 0]
     while ig.time < sched.slide_start * (1 - 1e-12):
         ig.advance_to(ig.time + 20 * ig.dt)
-        forces.append(ig.acc[K.A_FN])
+        forces.append(ig.acc[A_FN])
         xc = x[ig.status > 0] + ig.u[setup.bottom[ig.status > 0], 0]
         extent = xc.max() - xc.min() if xc.size > 1 else 0.0
-        sizes.append(extent if setup.mesh.dim == 2 else np.pi * (0.5 * extent) ** 2)
+        sizes.append(extent if setup.body.dim == 2 else np.pi * (0.5 * extent) ** 2)
     return float(np.mean(forces)), float(np.mean(sizes))
 
 
