@@ -4,10 +4,10 @@
     source of every module under src/detachwave is walked (``ast``), relative imports resolved, and
     ``from pkg import name`` counted as an edge to ``pkg.name`` when that is a module, else to
     ``pkg`` (whose ``__init__`` then counts: a package ``__init__`` importing its submodules is an
-    edge too); a string constant that is the full name of one of its modules is an edge too (what
-    ``importlib.import_module`` and the CLI's table of command modules import). Names computed at
-    run time (f-strings) are not seen. The strongly connected components of that graph with more than one module are the
-    cycles; the failure message lists each.
+    edge too); a string constant that is the full name of one of its submodules is an edge too
+    (what ``importlib.import_module`` and the CLI's table of command modules import). Names
+    computed at run time (f-strings) are not seen. The strongly connected components of that graph
+    with more than one module are the cycles; the failure message lists each.
 (b) Importing ``detachwave`` and ``detachwave.cli``, and the modules that draw figures (in a fresh
     interpreter), changes no environment variable, imports no pyplot and selects no matplotlib
     backend.
@@ -25,15 +25,14 @@ import pytest
 
 import detachwave
 
-PACKAGE = "detachwave"
 ROOT = Path(detachwave.__file__).resolve().parent
 
 
-def _modules() -> dict[str, Path]:
-    """{dotted module name: source file} of every module of the package."""
+def _modules(root: Path) -> dict[str, Path]:
+    """{dotted module name: source file} of every module of the package in folder ``root``."""
     out = {}
-    for path in sorted(ROOT.rglob("*.py")):
-        parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+    for path in sorted(root.rglob("*.py")):
+        parts = list(path.relative_to(root.parent).with_suffix("").parts)
         if parts[-1] == "__init__":
             parts = parts[:-1]
         out[".".join(parts)] = path
@@ -49,9 +48,10 @@ def _resolve(module: str, is_package: bool, level: int, target: str | None) -> s
     return ".".join(base + ([target] if target else []))
 
 
-def import_graph() -> dict[str, set[str]]:
+def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     """{module: modules of the package it imports anywhere in its source (top level or deferred)}."""
-    modules = _modules()
+    package = root.name
+    modules = _modules(root)
     graph: dict[str, set[str]] = {name: set() for name in modules}
 
     def owner(name: str) -> str | None:
@@ -73,10 +73,11 @@ def import_graph() -> dict[str, set[str]]:
                 for alias in node.names:
                     full = f"{base}.{alias.name}"
                     targets.append(full if full in modules else base)
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in modules:
-                targets = [node.value]      # a module named by a string (importlib.import_module, cli's table)
+            if (isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in modules
+                    and node.value != package):     # (the bare word "detachwave" is mostly the program's name)
+                targets = [node.value]      # a submodule named by a string (importlib.import_module, cli's table)
             for target in targets:
-                if target == PACKAGE or target.startswith(PACKAGE + "."):
+                if target == package or target.startswith(package + "."):
                     found = owner(target)
                     if found is not None and found != name:
                         graph[name].add(found)
@@ -153,39 +154,31 @@ def test_graph_sees_deferred_and_package_imports():
     assert "detachwave.video.commands" in graph["detachwave.cli"]
 
 
+def test_graph_finds_a_deferred_cycle(tmp_path):
+    """A package whose modules import each other, one of them inside a function, and whose
+    ``__init__`` imports a submodule that imports the package."""
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("def __getattr__(name):\n    from pkg import c\n    return c\n")
+    (pkg / "a.py").write_text("import os\n\ndef f():\n    from pkg.sub import b\n    return b\n")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "b.py").write_text("from .. import a\n")
+    (pkg / "c.py").write_text("from pkg import __doc__\nNAME = 'pkg.a'\n")
+    graph = import_graph(pkg)
+    assert graph["pkg.a"] == {"pkg.sub.b"} and graph["pkg.sub.b"] == {"pkg.a"}
+    assert graph["pkg.c"] == {"pkg", "pkg.a"}                  # the package, and a module named by a string
+    assert cycles(graph) == [["pkg", "pkg.c"], ["pkg.a", "pkg.sub.b"]]
+
+
 # ---------------------------------------------------------------------------------------------
 # (a) no import cycles
 
 
-#: Mutual imports still being refactored, each tolerated by test_no_import_cycles and checked by a
-#: strict xfail below: once one is gone its xfail passes, which fails the run, and its entry must be
-#: removed here. Nothing else may be added to this table.
-PENDING = {
-    # run/procedure.py reads detachwave.__version__ from the package facade, whose __getattr__
-    # imports run.procedure (simulate); the version lives in detachwave._version
-    "procedure<->facade": ("detachwave.run.procedure", "detachwave"),
-}
-
-
-def _without_pending(graph: dict[str, set[str]]) -> dict[str, set[str]]:
-    pairs = {frozenset(pair) for pair in PENDING.values()}
-    return {a: {b for b in targets if frozenset((a, b)) not in pairs} for a, targets in graph.items()}
-
-
 def test_no_import_cycles():
-    graph = _without_pending(import_graph())
+    graph = import_graph()
     found = cycles(graph)
     assert not found, ("import cycles in the package (deferred imports count):\n  "
                        + "\n  ".join(_describe(c, graph) for c in found))
-
-
-@pytest.mark.parametrize("name", sorted(PENDING))
-@pytest.mark.xfail(strict=True, reason="a pending import cycle: remove its PENDING entry once it is gone")
-def test_pending_cycle_is_gone(name):
-    a, b = PENDING[name]
-    graph = import_graph()
-    together = [c for c in cycles(graph) if a in c and b in c]
-    assert not together, f"{a} and {b} are still in one import cycle: " + _describe(together[0], graph)
 
 
 # ---------------------------------------------------------------------------------------------
