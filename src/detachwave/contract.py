@@ -2,7 +2,7 @@
 of the video's kymograph.nc, the columns of fronts.csv, the keys of summary.json and the config keys.
 
 The tables here are what the writers use: :class:`~detachwave.run.recorder.Recorder` (result.nc),
-:class:`~detachwave.run.frames3d.ContactMapSeries` (the 3D contact maps) and
+:class:`~detachwave.run.contact_maps.ContactMapSeries` (the 3D contact maps) and
 :func:`write_kymograph` (the video's kymograph.nc) take their units, long names, flags,
 compression and global attributes from them, and ``docs/results-contract.md`` is generated from
 them (``python -m detachwave.contract > docs/results-contract.md``); tests compare the page, a real

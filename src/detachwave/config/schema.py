@@ -171,7 +171,10 @@ class Solver(_Section):
 class Output(_Section):
     frame_interval: float = Field(1e-6, gt=0)
     kymograph_spacing: float = Field(1e-4, gt=0)
-    contact_tolerance: float = Field(0.05, ge=0, lt=1.0)
+    contact_tolerance: float = Field(0.05, ge=0, lt=1.0, description=(
+        "1, open contact nodes less than this fraction of element_size_contact above the substrate count as "
+        "contact in contact(time, x), contact_length, contact_area and scratch_contact; 0 = the raw node "
+        "status, in 2D and 3D alike (open nodes below the substrate plane do not count either)"))
     contact_map_interval: float = Field(2.0e-5, ge=0)
     contact_map_spacing: float = Field(2.0e-4, gt=0)
     fields_interval: float = Field(0.0, ge=0)

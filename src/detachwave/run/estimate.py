@@ -234,7 +234,7 @@ def _refined_count(config: Config, scale: float) -> tuple[float, float]:
     g = config.geometry
     mesh = _build_mesh(config, scale)
     x, e = mesh.nodes, mesh.elements
-    pairs = ((0, 1), (1, 2)) if e.shape[1] == 4 else ((0, 1), (1, 2), (0, 4))
+    pairs = ((0, 1), (1, 2)) if mesh.dim == 2 else ((0, 1), (1, 2), (0, 4))
     h_c, h_far = g.element_size_contact, g.element_size_far
     factor = np.ones(e.shape[0])
     for a, b in pairs:

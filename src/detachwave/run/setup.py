@@ -105,7 +105,7 @@ def self_contact_of(config: Config, body: Body, model, stable: float, penalty_st
     (automatic stiffness: x 1/sqrt(1 + r))."""
     mesh = body.mesh
     if not config.contact.self_contact:
-        return SelfContact.off(mesh.dim), penalty_step
+        return SelfContact.off(body.dim), penalty_step
     sc = SelfContact(mesh.nodes, mesh.elements, model.mass, stable, exclude=body.self_contact_exclude,
                      stiffness=config.contact.self_contact_stiffness)
     w = 2.0 / min(stable, penalty_step)

@@ -275,10 +275,7 @@ def wave_speeds(config: Config) -> dict[str, float]:
     """c_R, c_s, c_p (m/s) of the point's material, known before it runs."""
     from detachwave.material.neo_hookean import NeoHookean
 
-    m = config.material
-    speeds = NeoHookean.from_inputs(m.youngs_modulus, m.density, poisson_ratio=m.poisson_ratio,
-                                    bulk_to_shear_ratio=m.bulk_to_shear_ratio,
-                                    d1=m.d1).wave_speeds()
+    speeds = NeoHookean.from_config(config.material).speeds
     return {"rayleigh_wave_speed": speeds.rayleigh, "shear_wave_speed": speeds.shear,
             "longitudinal_wave_speed": speeds.longitudinal}
 
