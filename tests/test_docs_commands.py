@@ -260,3 +260,120 @@ def test_own_video_page_comparison_with_a_simulation(tmp_path):
     assert filmed["frames"] == [60, 131] and filmed["n_frames"] == 71     # 0 .. 1.3 ms every 10 us
     assert list(pd.read_csv(tmp_path / "my_sim_video" / "fronts.csv").columns) == \
         list(pd.read_csv(tmp_path / "my_sim" / "fronts.csv").columns)      # the same analysis
+
+
+# --------------------------------------------------------------------------- on a cluster
+
+JOB_SCRIPT = ROOT / "examples" / "cluster" / "long_run.slurm"
+
+
+def cluster_folder(tmp_path: Path) -> Path:
+    """A scratch folder where the page's ``examples/cluster/...`` paths resolve."""
+    os.symlink(ROOT / "examples", tmp_path / "examples")
+    return tmp_path
+
+
+def _done(table: pd.DataFrame) -> pd.DataFrame:
+    return table[table["status"] == "done"].set_index("point").sort_index()
+
+
+def test_cluster_page(tmp_path):
+    """Sections 1-4 without SLURM: the tiny sweep on a local cluster, resumed; the dask-jobqueue
+    script's job scripts (plain and TLS) built without submitting; the long-run job script run in
+    the foreground, twice."""
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed (the page's TLS recipe uses it)")
+    pytest.importorskip("dask_jobqueue")
+    cwd = cluster_folder(tmp_path)
+    done = run_page("cluster.md", cwd)
+    by_text = {b.text: p for b, p in done.items()}
+    # the sweep: both points done, and the rerun skipped them
+    sweep = next(p for t, p in by_text.items() if "runs/my_sweep --workers 2" in t)
+    assert "2 points, 0 run now, 2 skipped" in " ".join(sweep.stdout.split())
+    assert len(_done(pd.read_csv(cwd / "runs/my_sweep/sweep.csv"))) == 2
+    # the SLURM job scripts: the requested resources and one thread per worker process
+    job = (cwd / "slurm_job.sh").read_text()
+    for piece in ("#SBATCH -p compute", "#SBATCH -A my_project", "#SBATCH --cpus-per-task=8",
+                  "#SBATCH -t 04:00:00", "NUMBA_NUM_THREADS=1", "--nworkers 8", "--nthreads 1",
+                  "--lifetime 3h50m", "tcp://"):
+        assert piece in job, piece
+    assert re.search(r"#SBATCH --mem=1[45]G", job)            # 16 GB = 14.9 GiB, as dask-jobqueue rounds
+    tls = (cwd / "slurm_job_tls.sh").read_text()
+    assert "tls://" in tls and "tcp://" not in tls
+    for flag in ("--tls-ca-file", "--tls-cert", "--tls-key"):
+        assert flag in tls, flag
+    # the long run: completed, and the second job found nothing to do
+    from detachwave.run.recorder import open_result
+    with open_result(cwd / "runs/my_case/result.nc") as ds:
+        assert ds.attrs["termination"] == "completed"
+    assert not (cwd / "runs/my_case/checkpoint.npz").exists()
+    long_run = next(p for t, p in by_text.items() if "long_run.slurm my_case.toml" in t)
+    assert long_run.stdout.count("runs/my_case is new") == 1
+    assert long_run.stdout.count("runs/my_case is completed") == 1
+
+
+@pytest.mark.slow
+def test_cluster_page_dask_clusters(tmp_path):
+    """Section 1's hand-started cluster (`dask scheduler`, `dask worker`, `detachwave sweep
+    --scheduler`) and section 2's script on a LocalCluster: the same deterministic runs."""
+    cwd = cluster_folder(tmp_path)
+    run_page("cluster.md", cwd, slow=True)
+    by_hand = _done(pd.read_csv(cwd / "runs/my_sweep_dask/sweep.csv"))
+    script = _done(pd.read_csv(cwd / "runs/my_sweep_local/sweep.csv"))
+    assert len(by_hand) == 2 and list(by_hand.index) == list(script.index)
+    for column in ("n_steps", "time_step", "normal_force_mean", "tangential_force_mean", "n_fronts"):
+        np.testing.assert_array_equal(by_hand[column].to_numpy(), script[column].to_numpy(), err_msg=column)
+
+
+def test_job_scripts_are_valid_bash():
+    assert subprocess.run(["bash", "-n", str(JOB_SCRIPT)], capture_output=True).returncode == 0
+    text = JOB_SCRIPT.read_text()
+    directives = [line for line in text.splitlines() if line.startswith("#SBATCH")]
+    assert "#SBATCH --requeue" in directives and "#SBATCH --signal=B:USR1@600" in directives
+    # sbatch reads #SBATCH lines only before the first command
+    first_command = next(i for i, line in enumerate(text.splitlines()[1:], 1)
+                         if line.strip() and not line.startswith("#"))
+    assert all(text.splitlines().index(d) < first_command for d in directives)
+    if shutil.which("shellcheck"):
+        proc = subprocess.run(["shellcheck", "-S", "warning", str(JOB_SCRIPT)], capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stdout
+
+
+@pytest.mark.slow
+def test_long_run_job_script_requeues_at_the_walltime_and_resumes(tmp_path):
+    """USR1 (SLURM's walltime warning) mid-run: the script stops the run and calls
+    `scontrol requeue JOBID`; the requeued job resumes from the checkpoint to the result of an
+    uninterrupted run, bit for bit."""
+    import detachwave as dw
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "scontrol").write_text(f'#!/bin/bash\necho "$@" >> {tmp_path / "scontrol.log"}\n')
+    (bin_dir / "scontrol").chmod(0o755)
+    tiny_case(tmp_path, sliding_time=1e-2, checkpoint_interval=0.3)
+    env = environment()
+    env.update(PATH=f"{bin_dir}{os.pathsep}{env['PATH']}", SLURM_JOB_ID="4242")
+    argv = ["bash", str(JOB_SCRIPT), "my_case.toml", "runs/long"]
+    job = subprocess.Popen(argv, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    checkpoint = tmp_path / "runs/long/checkpoint.npz"
+    deadline = time.time() + BLOCK_TIMEOUT
+    while not checkpoint.exists() and job.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert job.poll() is None, "the run ended before the signal; lengthen it\n" + job.stdout.read()
+    time.sleep(0.3)
+    job.send_signal(signal.SIGUSR1)
+    out, _ = job.communicate(timeout=60)
+    assert job.returncode == 0, out
+    assert "walltime near" in out
+    assert (tmp_path / "scontrol.log").read_text() == "requeue 4242\n"
+    assert checkpoint.exists()
+
+    second = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=BLOCK_TIMEOUT)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert "runs/long is checkpoint" in second.stdout
+    reference = dw.simulate(dw.load_config(tmp_path / "my_case.toml"), tmp_path / "reference",
+                            progress=False, analyze=False)
+    resumed = dw.open_result(tmp_path / "runs/long/result.nc")
+    assert resumed.attrs["termination"] == "completed" and not checkpoint.exists()
+    for name in ("time", "contact", "gap", "tangential_force", "ETOTAL"):
+        np.testing.assert_array_equal(resumed[name].values, reference[name].values, err_msg=name)

@@ -18,11 +18,19 @@ The file is data, not code: ``checkpoint.npz`` (NumPy arrays and strings only, r
 A checkpoint whose schema, config or numerics differ is refused with a UserInputError that says
 which; so is a ``checkpoint.pkl`` of earlier versions (a Python pickle: loading it could run
 arbitrary code, so it is never opened).
+
+Beside it, ``result.checkpoint.nc`` (:data:`RESULT_COPY`) is a copy of result.nc taken just after
+the recorder closed and reopened it, and the resume starts from that copy. result.nc itself cannot
+be trusted after a kill: the appends after the checkpoint reuse the file space of the version the
+checkpoint described, so a kill in the middle of one leaves chunks that no longer decompress (seen
+as ``OSError: Can't synchronously write data (filter returned failure during read)`` on resume).
+The copy costs the size of result.nc on disk while the run goes, and is removed with the checkpoint.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -32,6 +40,7 @@ from detachwave.config.load import to_toml
 from detachwave.errors import UserInputError
 
 NAME = "checkpoint.npz"
+RESULT_COPY = "result.checkpoint.nc"
 LEGACY_NAME = "checkpoint.pkl"
 SCHEMA_VERSION = 1
 
@@ -51,8 +60,18 @@ SCALARS = ("frame_index", "e_scale", "wall", "fold_time", "fold_x", "next_field"
 SEQUENCES = ("sc_events",)
 
 
+def _copy_atomic(source: Path, target: Path) -> None:
+    tmp = target.with_name(target.name + ".tmp")
+    shutil.copyfile(source, tmp)
+    with open(tmp, "rb+") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, target)
+
+
 def save(run) -> None:
-    """Write the state of ``run`` (a :class:`~detachwave.run.procedure.Run`) to its folder atomically."""
+    """Write the state of ``run`` (a :class:`~detachwave.run.procedure.Run`) to its folder atomically,
+    after a copy of its result file (:data:`RESULT_COPY`; the recorder has just been synced)."""
+    _copy_atomic(Path(run.recorder.path), Path(run.out_dir) / RESULT_COPY)
     arrays = {"schema_version": np.array(SCHEMA_VERSION),
               "config_hash": np.array(config_hash(run.setup.config)),
               "numerics_hash": np.array(numerics_hash()),
@@ -134,7 +153,11 @@ def load(out_dir: Path, config=None) -> dict | None:
     if str(state["numerics_hash"]) != numerics_hash():
         raise _refuse(path, "was written by other numerics (the kernel sources or the numba version changed: "
                             "its numerics hash differs), so the resumed run would not continue bit-identical")
-    return _unpack(state, path)
+    unpacked = _unpack(state, path)
+    copy = out_dir / RESULT_COPY
+    if copy.exists():                     # the result file as it was at the checkpoint (module docstring)
+        _copy_atomic(copy, out_dir / "result.nc")
+    return unpacked
 
 
 def _check_members(path: Path) -> None:
@@ -205,3 +228,4 @@ def check_config(out_dir: Path, config) -> None:
 
 def remove(out_dir: Path) -> None:
     (Path(out_dir) / NAME).unlink(missing_ok=True)
+    (Path(out_dir) / RESULT_COPY).unlink(missing_ok=True)
