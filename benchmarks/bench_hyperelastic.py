@@ -1,5 +1,5 @@
 """Cost of the Mooney-Rivlin and Yeoh stress against the Neo-Hookean one, and their share of an
-element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`; with `--accuracy` the
+element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick] [--no-wired]`; with `--accuracy` the
 laws' max relative errors against the independent truths of tests/core/test_hyperelastic.py.
 
 Stress alone: a tight, vectorizable loop over N points (structure of arrays, as the element
@@ -17,8 +17,17 @@ Element pass: the package's serial element pass (kernels.elements.element_forces
 a block mesh of about 10k Q4 and 4k H8 elements at a small random deformation, and the full step
 of the integrator (forces, predictor, contact, energy bookkeeping) per element for comparison.
 
+The wiring, previewed (``wired``): the element pass of copies of kernels/q4.py, h8.py and
+elements.py, unchanged ("original") and with the Neo-Hookean lines of q4_element / h8._material
+replaced by the law's stress function (the wiring plan; compiled without cache, a few minutes;
+skipped when those lines have changed, or with ``--no-wired``). This is the budget's measure:
+the issue asks the laws at no more than 10 % of the element kernels' cost.
+
 All variants are timed in alternation (one run of each, repeated), so that a change of machine
-load hits them alike; the medians are reported, in ns per element (per stress evaluation). The
+load hits them alike, in CPU time of the calling thread (``time.thread_time``: one numba thread
+runs in it), so that the time other jobs hold the core is not counted and short and long runs
+compare (on a shared machine wall time penalises the longer runs, which are preempted more often);
+the medians are reported, in ns per element (per stress evaluation). The
 cost of a law is then ``(t_law - t_nh_inline) / t_element_pass``: the issue's budget is <= 10 %.
 One thread (``numba.set_num_threads(1)``), after a warm-up that compiles or loads the cache.
 """
@@ -26,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import statistics
 import sys
 import time
@@ -35,7 +45,7 @@ import numpy as np
 from numba import njit
 
 from detachwave.kernels import hyperelastic as hk
-from detachwave.kernels.q4 import inv_cbrt_poly
+from detachwave.kernels.blocks import inv_cbrt_poly
 
 _FM = {"contract"}
 
@@ -215,22 +225,149 @@ def _element_cases(n2: int, n3: int, steps: int):
     return cases, sizes
 
 
-def run(quick: bool = False) -> dict:
+# ---------------------------------------------------------------------------------------------
+# The wiring, previewed: the package's element pass with the law's stress in place of the inline
+# Neo-Hookean one. The sources of kernels/q4.py, kernels/h8.py and kernels/elements.py are copied,
+# the Neo-Hookean lines of q4_element and h8._material replaced by the call the wiring plan
+# proposes (the law and its coefficients as module constants here; the wiring passes them as
+# arguments), compiled without cache, and the element pass timed against the unchanged copy.
+
+_Q4_OLD = """    p = K * J * (J - 1.0) + J * sig_v
+    t11 = mu * jm23 * (b11 - trb3) + p + J * s11
+    t22 = mu * jm23 * (b22 - trb3) + p + J * s22
+    t12 = mu * jm23 * b12 + J * s12
+"""
+_Q4_NEW = """    e11, e22, e33, e12, psi_e = _hk.kirchhoff_2d(_LAW, _CM, J, c, b11, b22, b12)
+    pv = J * sig_v
+    t11 = e11 + pv + J * s11
+    t22 = e22 + pv + J * s22
+    t12 = e12 + J * s12
+"""
+_Q4_PSI = "    psi = A0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))\n"
+_H8_OLD = """    mj = mu * jm23
+    pe = K * J * (J - 1.0)
+    t11, t22, t33 = mj * (b11 - trb3) + pe, mj * (b22 - trb3) + pe, mj * (b33 - trb3) + pe
+    t12, t13, t23 = mj * b12, mj * b13, mj * b23
+    psi = V0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+"""
+_H8_NEW = """    t11, t22, t33, t12, t13, t23, psi_e = _hk.kirchhoff_3d(_LAW, _CM, J, c, b11, b22, b33, b12, b13, b23)
+    psi = V0 * psi_e
+"""
+_ELEMENTS_IMPORT = "from detachwave.kernels import h8, q4\n"
+
+
+def _load_source(name: str, src: str):
+    import importlib.util
+    import tempfile
+    from pathlib import Path
+
+    path = Path(tempfile.mkdtemp(prefix="bench_wired_")) / f"{name}.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _wired_elements(tag: str, law: int | None, cm):
+    """A copy of kernels.elements running copies of q4/h8 with the law's stress wired in (``law``
+    None: unchanged copies); None when the kernels' lines are not those this rewrites."""
+    import inspect
+
+    from detachwave.kernels import elements, h8, q4
+    srcs = {}
+    for fam, mod, edits in (("q4", q4, [(_Q4_OLD, _Q4_NEW), (_Q4_PSI, "    psi = A0 * psi_e\n")]),
+                            ("h8", h8, [(_H8_OLD, _H8_NEW)])):
+        src = inspect.getsource(mod).replace("cache=True", "cache=False")
+        if law is not None:
+            for old, new in edits:
+                if src.count(old) != 1:
+                    return None
+                src = src.replace(old, new)
+            src = src.replace("from __future__ import annotations\n",
+                              "from __future__ import annotations\n"
+                              f"from detachwave.kernels import hyperelastic as _hk\n_LAW = {int(law)}\n"
+                              f"_CM = {tuple(float(x) for x in cm)!r}\n", 1)
+        srcs[fam] = src
+    src = inspect.getsource(elements).replace("cache=True", "cache=False")
+    if src.count(_ELEMENTS_IMPORT) != 1:
+        return None
+    src = src.replace(_ELEMENTS_IMPORT, f"import wired_h8_{tag} as h8\nimport wired_q4_{tag} as q4\n")
+    _load_source(f"wired_q4_{tag}", srcs["q4"])
+    _load_source(f"wired_h8_{tag}", srcs["h8"])
+    return _load_source(f"wired_elements_{tag}", src)
+
+
+def _wired_cases(n2: int, n3: int, steps: int):
+    """{name: callable} of the element pass of the unchanged copy ("original") and of the wired
+    laws (law0 with C10 = mu/2, mr, yeoh; the same mu0, K0), Q4 and H8, the elements each run
+    evaluates, and the largest difference of the wired law0's forces from the original's
+    (relative to the largest force); ({}, {}, None) when the kernels' lines have changed."""
+    from detachwave.integrate.explicit import Explicit
+    from detachwave.material import NeoHookean
+    from detachwave.mesh.generate import block
+    from detachwave.mesh.generate3d import block3d
+    from detachwave.model import build_model
+
+    mat = NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0)
+    mu, K = mat.shear_modulus, mat.bulk_modulus
+    variants = {"original": (None, None), "law0": (hk.NEO_HOOKEAN, (0.5 * mu, 0.0, 0.0, 0.0, K)),
+                "mr": (hk.MOONEY_RIVLIN, (0.30 * mu, 0.20 * mu, 0.0, 0.0, K)),
+                "yeoh": (hk.YEOH, (0.5 * mu, 0.0, -0.02 * mu, 0.004 * mu, K))}
+    mods = {}
+    for name, (law, cm) in variants.items():
+        mods[name] = _wired_elements(name, law, cm)
+        if mods[name] is None:
+            return {}, {}, None
+    ny = max(1, int(round(np.sqrt(n2 / 4.0))))
+    nz = max(1, int(round((n3 / 4.0) ** (1 / 3))))
+    cases, count, diff = {}, {}, 0.0
+    for fam, mesh in (("q4", block(4 * ny * 1e-3, ny * 1e-3, 1e-3)),
+                      ("h8", block3d(2 * nz * 1e-3, 2 * nz * 1e-3, nz * 1e-3, 1e-3))):
+        model = build_model(mesh, mat)
+        ig = Explicit(model, 0.5 * model.stable_time_step(0.06), serial=True)
+        rng = np.random.default_rng(1)
+        ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)
+        ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
+        args = (ig.u, ig.v, ig.conn, ig.geo, mu, K, mat.density, mat.wave_speeds().longitudinal, 0.06, 1.2,
+                1e-7, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
+                ig.dt)
+        forces = {}
+        for name, mod in mods.items():
+            vis0 = ig.vis.copy()
+            mod.element_forces_scatter(*args)           # compile, and the forces of this state
+            forces[name] = ig.f_int.copy()
+            ig.vis[:] = vis0
+
+            def passes(mod=mod, args=args):
+                for _ in range(steps):
+                    mod.element_forces_scatter(*args)
+
+            cases[f"{fam} wired {name}"] = passes
+        diff = max(diff, np.abs(forces["law0"] - forces["original"]).max() / np.abs(forces["original"]).max())
+        count[fam] = mesh.n_elements * steps
+    return cases, count, diff
+
+
+def run(quick: bool = False, with_wired: bool = True) -> dict:
     numba.set_num_threads(1)
     n, reps, steps, repeats = (4096, 200, 20, 5) if quick else (4096, 1000, 100, 11)
     stress = _stress_cases(n, reps)
     elems, sizes = _element_cases(10_000, 4_000, steps)
+    wired, wcount, wdiff = _wired_cases(10_000, 4_000, steps) if with_wired else ({}, {}, None)
     per = {k: n * reps for k in stress}
     per.update({k: sizes[k[:2]] * steps for k in elems})
-    cases = {**stress, **elems}
+    per.update({k: wcount[k[:2]] for k in wired})
+    cases = {**stress, **elems, **wired}
     for f in cases.values():                # compile / load the cache, warm up
         f()
     times = {k: [] for k in cases}
     for _ in range(repeats):                # alternating runs
         for k, f in cases.items():
-            t0 = time.perf_counter()
+            t0 = time.thread_time()         # CPU time of this thread: not the time other jobs hold the core
             f()
-            times[k].append((time.perf_counter() - t0) / per[k] * 1e9)
+            times[k].append((time.thread_time() - t0) / per[k] * 1e9)
     med = {k: statistics.median(v) for k, v in times.items()}
     low = {k: min(v) for k, v in times.items()}
     out = {"ns_per_element": med, "min_ns": low, "max_ns": {k: max(v) for k, v in times.items()},
@@ -246,7 +383,13 @@ def run(quick: bool = False) -> dict:
             for law in ("law0", "mr", "yeoh"):
                 ratios[f"{d} {law} / nh_inline"] = t[f"{d} {law}"] / base
                 ratios[f"{d} {law} extra / {tag} element pass"] = (t[f"{d} {law}"] - base) / pas
+        for tag in ("q4", "h8") if wired else ():
+            orig = t[f"{tag} wired original"]
+            for law in ("law0", "mr", "yeoh"):
+                ratios[f"{tag} wired {law} / unchanged copy"] = t[f"{tag} wired {law}"] / orig
         out[key] = ratios
+    out["wired"] = bool(wired)
+    out["wired_law0_force_difference"] = wdiff
     return out
 
 
@@ -364,14 +507,18 @@ def main(argv) -> None:
         for k, v in accuracy().items():
             print(f"  {k:66s} {v:.3g}")
         return
-    res = run(quick="--quick" in argv)
+    res = run(quick="--quick" in argv, with_wired="--no-wired" not in argv)
     if "--json" in argv:
         print(json.dumps(res, indent=2))
         return
-    print(f"ns per element / per stress evaluation (median of {res['repeats']} alternating runs, 1 thread; "
+    print(f"CPU ns per element / per stress evaluation (median of {res['repeats']} alternating runs, 1 thread; "
           f"{res['points']} points, Q4 {res['elements']['q4']} and H8 {res['elements']['h8']} elements)")
     for k, v in res["ns_per_element"].items():
         print(f"  {k:22s} {v:9.2f}   [min {res['min_ns'][k]:.2f}, max {res['max_ns'][k]:.2f}]")
+    if res["wired"]:
+        print(f"  wired law0 forces vs the unchanged copy: {res['wired_law0_force_difference']:.2e} of the largest")
+    elif "--no-wired" not in argv:
+        print("  (the wiring preview was skipped: the kernels' Neo-Hookean lines are not those it rewrites)")
     print("ratios: of the medians, of the minima")
     for k, v in res["ratios"].items():
         print(f"  {k:44s} {v:7.3f} {res['ratios_of_minima'][k]:7.3f}")

@@ -109,7 +109,8 @@ def test_invariants_are_those_of_abaqus():
     # I1b, I2b of bbar = J^-2/3 F F^T from its principal stretches (a closed form): for
     # F = R diag(l) Q^T, I1b = sum lb_i^2 and I2b = sum_{i<j} lb_i^2 lb_j^2, lb = J^-1/3 l
     l = np.array([1.3, 0.8, 1.1])
-    F = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix() @ np.diag(l) @ Rotation.from_rotvec([0.1, 0.4, -0.3]).as_matrix().T
+    R, Q = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix(), Rotation.from_rotvec([0.1, 0.4, -0.3]).as_matrix()
+    F = R @ np.diag(l) @ Q.T
     I1b, I2b, J = abaqus_invariants(F)
     lb2 = (l / np.prod(l) ** (1 / 3)) ** 2
     assert J == pytest.approx(np.prod(l), rel=1e-14)
