@@ -24,7 +24,7 @@ from detachwave.run import checkpoint
 
 OVERRIDES = ["geometry.element_size_contact=4e-4", "geometry.element_size_far=1e-3",
              "loading.indentation_time=4e-4", "loading.hold_time=2e-4", "loading.sliding_time=1e-2",
-             "output.frame_interval=2e-6", "output.flush_frames=50", "output.checkpoint_interval=0.3"]
+             "output.frame_interval=2e-6", "output.checkpoint_interval=0.3"]     # flush_frames: the default
 
 
 def _command(folder, *flags):
@@ -38,8 +38,8 @@ def test_kills_at_any_moment_resume_to_the_uninterrupted_result(tmp_path):
     (tmp_path / "case.toml").write_text("")
     reference = dw.simulate(dw.load_config(overrides=OVERRIDES), tmp_path / "reference", progress=False,
                             analyze=False)
-    for trial, (delay, sig) in enumerate(((0.3, signal.SIGKILL), (0.3, signal.SIGTERM), (0.15, signal.SIGKILL),
-                                          (0.6, signal.SIGTERM))):
+    for trial, (delay, sig) in enumerate(((0.3, signal.SIGKILL), (0.3, signal.SIGTERM), (0.5, signal.SIGKILL),
+                                          (0.2, signal.SIGTERM))):
         folder = tmp_path / f"killed{trial}"
         child = subprocess.Popen(_command(folder), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.time() + 300
