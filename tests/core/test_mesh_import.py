@@ -471,3 +471,29 @@ def test_example_parts_run_and_analyze(part, tmp_path):
     ds = _run_and_analyze(toml, tmp_path)
     _check_run(ds, 1.5)
     assert ds.attrs["n_elements"] == I.read_mesh(tmp_path / f"{part}.msh", units="mm").mesh.n_elements
+
+
+def test_simulate_takes_a_meshio_mesh(tmp_path):
+    """dw.simulate(config, out, mesh=meshio.Mesh): the built-in coarse half-disk given in memory
+    (its sets as point sets under other names) runs exactly as the built-in geometry (the same arrays: the
+    same normal force and kymograph, bit for bit); the mesh is kept in the run folder as mesh.inp,
+    which the folder's config.toml names, and that config loads again."""
+    short = ["geometry.element_size_contact=5e-4", "geometry.element_size_far=2e-3", "geometry.fine_zone_width=0.006",
+             "loading.indentation_time=4e-4", "loading.hold_time=2e-4", "loading.sliding_time=3e-4",
+             "loading.indentation_depth=5e-4", "output.frame_interval=1e-5", "output.kymograph_spacing=5e-4"]
+    from detachwave.run.procedure import simulate
+    builtin = detachwave.load_config(overrides=short)
+    truth = simulate(builtin, tmp_path / "builtin", progress=False, analyze=False)
+    disk = half_disk(R, 5e-4, 2e-3, 0.006, 1.15)
+    m = meshio.Mesh(disk.nodes, [("quad", disk.elements)],
+                    point_sets={"sole": disk.boundary("bottom"), "top": disk.boundary("top")})
+    cfg = detachwave.load_config(overrides=short + ['geometry.mesh_sets={contact="sole", anchor="top"}'])
+    with pytest.raises(UserInputError, match="no set named 'contact'"):
+        simulate(detachwave.load_config(overrides=short), tmp_path / "refused", progress=False, mesh=m)
+    assert not (tmp_path / "refused").exists()
+    ds = simulate(cfg, tmp_path / "given", progress=False, analyze=False, mesh=m)
+    assert np.array_equal(ds.normal_force.values, truth.normal_force.values)
+    assert np.array_equal(ds.contact.values, truth.contact.values)
+    kept = detachwave.load_config(tmp_path / "given" / "config.toml")
+    assert kept.geometry.kind == "mesh" and Path(kept.geometry.mesh_file) == (tmp_path / "given" / "mesh.inp").resolve()
+    assert np.array_equal(I.from_geometry(kept.geometry).mesh.nodes, disk.nodes)

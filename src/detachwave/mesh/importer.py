@@ -586,3 +586,27 @@ def to_meshio_groups(mesh: Mesh, sets: Mapping[str, np.ndarray] | None = None):
     points = np.column_stack([mesh.nodes, np.zeros(mesh.n_nodes)]) if dim == 2 else np.array(mesh.nodes)
     return meshio.Mesh(points, cells, cell_data={"gmsh:physical": physical, "gmsh:geometrical": physical},
                        field_data=field_data)
+
+
+def keep_in(config, mesh, out_dir, name: str = "mesh.inp"):
+    """For ``simulate(config, out_dir, mesh=...)``: check the meshio.Mesh ``mesh`` now (with
+    ``config.geometry``'s mesh_units and mesh_sets; UserInputError before any folder is made) and
+    return ``write``, which keeps it in the run folder as ``name`` (Abaqus .inp: the file's
+    coordinates to the last bit, its named sets as ``*NSET``) and returns the config with
+    ``geometry.kind = "mesh"`` and ``geometry.mesh_file`` naming that copy, so that the run
+    folder's config.toml runs again (and resumes) from the folder alone."""
+    import meshio
+
+    g = config.geometry
+    from_meshio(mesh, units=g.mesh_units, sets=dict(g.mesh_sets))
+    dim, solid, _ = _solid_cells(mesh, "the meshio.Mesh given")
+    points = np.asarray(mesh.points, dtype=np.float64)
+    sets = named_node_sets(mesh)
+    path = (Path(out_dir) / name).resolve()
+
+    def write():
+        meshio.write(path, meshio.Mesh(points, [(_SOLID[dim], solid)], point_sets=sets), file_format="abaqus")
+        geometry = g.model_copy(update={"kind": "mesh", "mesh_file": str(path)})
+        return config.model_copy(update={"geometry": geometry})
+
+    return write

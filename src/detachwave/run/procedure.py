@@ -299,9 +299,13 @@ def set_threads(threads: int) -> int:
 
 
 def simulate(config: Config, out_dir, progress: bool = True, resume: bool = False,
-             overwrite: bool = False, analyze: bool = True, figure_format: str = "png") -> xr.Dataset:
+             overwrite: bool = False, analyze: bool = True, figure_format: str = "png", mesh=None) -> xr.Dataset:
     """Run ``config`` into the run folder ``out_dir`` and return result.nc as a Dataset (with
     ``analyze``, the analysis and its figures as ``figure_format``: png, pdf or svg).
+
+    ``mesh``: a ``meshio.Mesh`` to simulate as the body (``geometry.kind = "mesh"``, with the
+    config's ``geometry.mesh_units`` and ``mesh_sets``; :mod:`detachwave.mesh.importer`); it is
+    kept in the run folder as ``mesh.inp``, which the folder's config.toml names.
 
     Raises :class:`SimulationUnstable` (after keeping the frames written so far) when the run goes
     unstable; Ctrl-C closes the file cleanly (termination 'interrupted') and re-raises.
@@ -310,8 +314,14 @@ def simulate(config: Config, out_dir, progress: bool = True, resume: bool = Fals
         config = load_config(config)
     out_dir = Path(out_dir)
     from detachwave.run.estimate import check_fits
+    if mesh is not None:                # a meshio.Mesh: checked before the folder is made, then kept in it
+        from detachwave.mesh.importer import keep_in
+        keep = keep_in(config, mesh, out_dir)
+        prepare_folder(out_dir, overwrite, resume)
+        config = keep()
     check_fits(config)                  # from the config alone: refuse what would not fit in memory
-    prepare_folder(out_dir, overwrite, resume)
+    if mesh is None:
+        prepare_folder(out_dir, overwrite, resume)
     set_threads(config.solver.threads)
     target = None
     ld = config.loading
