@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "detachwave.video.commands",      # video, hertz
     "detachwave.sweep.commands",      # sweep, report
     "detachwave.sweep.converge",      # converge
+    "detachwave.sweep.reproduce",     # reproduce
     "detachwave.sound.commands",      # sound
 )
 

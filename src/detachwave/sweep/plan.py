@@ -142,10 +142,11 @@ def _check_top(data: dict, source: str) -> tuple[str, int]:
 
 
 def packaged_specs() -> list[str]:
-    """Names of the sweep files shipped in ``detachwave/configs``."""
+    """Names of the sweep files shipped in ``detachwave/configs`` (the reproduction study's
+    presets, ``reproduce_*.toml``, are no sweep files: :mod:`detachwave.sweep.reproduce`)."""
     from importlib import resources
     return sorted(p.name for p in resources.files("detachwave.configs").iterdir()
-                  if p.name.endswith(".toml"))
+                  if p.name.endswith(".toml") and not p.name.startswith("reproduce_"))
 
 
 def resolve_spec_path(path: str | Path) -> Path:
