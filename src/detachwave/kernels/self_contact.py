@@ -60,7 +60,8 @@ C_FACING = 7      # 1, a pair needs n_s . n_f below this (the surfaces face each
 C_DEPTH_HELD = 8  # 1, deepest penetration still detected for a slave in contact at the last step
 N_SCPAR = 9
 # --- state indices (float64 array ``scstate``) ---
-S_ENERGY = 0      # J/m (2D) or J: penalty potential at u_n of the last step
+S_ENERGY = 0      # J/m (2D) or J: self-contact energy at u_n booked in ALLIE: -(work of the self-contact
+                  # forces) since the start (trapezoidal); = the potential S_POTENTIAL while no pair is lost
 S_ACTIVE = 1      # active pairs in the last step
 S_MAX_PEN = 2     # m, deepest geometric penetration (-g) seen so far
 S_FIRST_T = 3     # s, time of the first self-contact (-1: none yet)
@@ -72,7 +73,13 @@ S_LAST_X = 10     # m, position of the deepest active pair of the last step (x, 
 S_VALID = 13      # 1 when the stored candidate list (buffers of :meth:`SelfContact.arrays`) is current
 S_NIDX, S_NSL, S_NFN = 14, 15, 16       # its lengths (candidates, slaves with candidates, facets needed)
 S_NEED = 17       # candidates of the last list that did not fit the buffer (the integrator grows it)
-N_SCSTATE = 18
+S_POTENTIAL = 18  # J/m (2D) or J: penalty potential psi at u_n of the last step (the pairs held now)
+S_LOST = 19       # J/m (2D) or J: booked energy S_ENERGY - S_POTENTIAL (pairs lost with energy in them)
+S_BOOKED = 20     # 1 once the work booking has a previous step (x_prev, f_prev below)
+N_SCSTATE = 21
+# after the N_SCSTATE scalars, ``state`` holds the previous step's surface positions x_prev and
+# self-contact forces f_prev (n_s x dim each, row-major): the trapezoidal work booking, checkpointed
+# with the state
 
 AUTO_RATIO = 0.1      # r of the automatic stiffness (stable step x 1/sqrt(1 + r) = 0.953)
 OFFSET = 0.05         # activation offset, fraction of the facet size
@@ -88,54 +95,6 @@ MARGIN = 0.75         # Verlet margin of the candidate list, fraction of the med
 @njit(cache=True, inline="always")
 def _pos(X, u, i, d):
     return X[i, d] + u[i, d]
-
-
-@njit(cache=True)
-def _facet_normals(X, u, facets, which, fn, farea):
-    """Unit outward normals ``fn`` (n_f, dim) and current sizes ``farea`` (length / area) of the
-    facets ``which``."""
-    dim = facets.shape[1]
-    for q in range(which.shape[0]):
-        f = which[q]
-        a, b = facets[f, 0], facets[f, 1]
-        if dim == 2:
-            tx, ty = _pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1)
-            L = np.sqrt(tx * tx + ty * ty)
-            farea[f] = L
-            L = L if L > 0.0 else 1.0
-            fn[f, 0], fn[f, 1] = ty / L, -tx / L
-        else:
-            c = facets[f, 2]
-            e0, e1, e2 = (_pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1),
-                          _pos(X, u, b, 2) - _pos(X, u, a, 2))
-            g0, g1, g2 = (_pos(X, u, c, 0) - _pos(X, u, a, 0), _pos(X, u, c, 1) - _pos(X, u, a, 1),
-                          _pos(X, u, c, 2) - _pos(X, u, a, 2))
-            n0, n1, n2 = e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
-            L = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            farea[f] = 0.5 * L
-            L = L if L > 0.0 else 1.0
-            fn[f, 0], fn[f, 1], fn[f, 2] = n0 / L, n1 / L, n2 / L
-
-
-@njit(cache=True)
-def _node_normals(slaves, nf_ptr, nf_idx, fn, farea, nn):
-    """Unit node normals ``nn`` (n_s, dim) of the ``slaves``: the size-weighted mean of the
-    node's facet normals."""
-    dim = fn.shape[1]
-    for js in range(slaves.shape[0]):
-        s = slaves[js]
-        for d in range(dim):
-            nn[s, d] = 0.0
-        for q in range(nf_ptr[s], nf_ptr[s + 1]):
-            f = nf_idx[q]
-            for d in range(dim):
-                nn[s, d] += farea[f] * fn[f, d]
-        L = 0.0
-        for d in range(dim):
-            L += nn[s, d] * nn[s, d]
-        L = np.sqrt(L) if L > 0.0 else 1.0
-        for d in range(dim):
-            nn[s, d] /= L
 
 
 @njit(cache=True)
@@ -314,9 +273,10 @@ def work_lists(ptr, idx, nf_ptr, nf_idx, n_facets):
 
 @njit(cache=True)
 def needs_build(X, u, nodes, x_build, margin):
-    """True when a surface node moved more than margin / 2 since the last build, relative to the
-    surface's mean motion (a common translation changes no distance: |d_i - d_j| <= |d_i - c| +
-    |d_j - c| for any c)."""
+    """True when two surface nodes may have approached each other by the margin since the last
+    build: |d_i - d_j| <= |d_i - c| + |d_j - c| <= r_1 + r_2, the two largest |d - c| over the
+    surface, d the displacements since the build and c their mean (a common translation changes
+    no distance)."""
     dim = x_build.shape[1]
     ns = nodes.shape[0]
     c = np.zeros(3)
@@ -325,32 +285,144 @@ def needs_build(X, u, nodes, x_build, margin):
             c[d] += _pos(X, u, nodes[s], d) - x_build[s, d]
     for d in range(dim):
         c[d] /= ns
-    lim = 0.25 * margin * margin
+    lim = margin * margin
+    r1 = r2 = 0.0                      # the two largest squared distances from c
     for s in range(ns):
-        r2 = 0.0
+        r = 0.0
         for d in range(dim):
             w = _pos(X, u, nodes[s], d) - x_build[s, d] - c[d]
-            r2 += w * w
-        if r2 > lim:
-            return True
+            r += w * w
+        if r > r2:
+            if r > r1:
+                r1, r2 = r, r1
+            else:
+                r2 = r
+            if r1 > lim or np.sqrt(r1) + np.sqrt(r2) > margin:
+                return True
     return False
 
 
 # ---------------------------------------------------------------------------------- forces
 @njit(cache=True)
-def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0):
+def _facet_normal(X, u, facets, f, fn, farea):
+    """The unit outward normal ``fn[f]`` and current size ``farea[f]`` (length / area) of facet f."""
+    dim = facets.shape[1]
+    a, b = facets[f, 0], facets[f, 1]
+    if dim == 2:
+        tx, ty = _pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1)
+        L = np.sqrt(tx * tx + ty * ty)
+        farea[f] = L
+        L = L if L > 0.0 else 1.0
+        fn[f, 0], fn[f, 1] = ty / L, -tx / L
+    else:
+        c = facets[f, 2]
+        e0, e1, e2 = (_pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1),
+                      _pos(X, u, b, 2) - _pos(X, u, a, 2))
+        g0, g1, g2 = (_pos(X, u, c, 0) - _pos(X, u, a, 0), _pos(X, u, c, 1) - _pos(X, u, a, 1),
+                      _pos(X, u, c, 2) - _pos(X, u, a, 2))
+        n0, n1, n2 = e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
+        L = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        farea[f] = 0.5 * L
+        L = L if L > 0.0 else 1.0
+        fn[f, 0], fn[f, 1], fn[f, 2] = n0 / L, n1 / L, n2 / L
+
+
+@njit(cache=True)
+def _facet_reach(X, u, facets, f, fcen, frad):
+    """Centroid ``fcen[f]`` and radius ``frad[f]`` (largest node distance from it, m) of facet f now."""
+    dim = facets.shape[1]
+    for d in range(dim):
+        c = 0.0
+        for a in range(dim):
+            c += _pos(X, u, facets[f, a], d)
+        fcen[f, d] = c / dim
+    r2 = 0.0
+    for a in range(dim):
+        q = 0.0
+        for d in range(dim):
+            w = _pos(X, u, facets[f, a], d) - fcen[f, d]
+            q += w * w
+        r2 = max(r2, q)
+    frad[f] = np.sqrt(r2)
+
+
+@njit(cache=True)
+def _node_normal(X, u, facets, s, nf_ptr, nf_idx, fn, farea, nn, fstamp, tick):
+    """The unit node normal ``nn[s]`` of slave s: the size-weighted mean of its facets' normals
+    (those not yet computed at this ``tick`` computed first)."""
+    dim = fn.shape[1]
+    for q in range(nf_ptr[s], nf_ptr[s + 1]):
+        f = nf_idx[q]
+        if fstamp[f] != tick:
+            _facet_normal(X, u, facets, f, fn, farea)
+            fstamp[f] = tick
+    for d in range(dim):
+        nn[s, d] = 0.0
+    for q in range(nf_ptr[s], nf_ptr[s + 1]):
+        f = nf_idx[q]
+        for d in range(dim):
+            nn[s, d] += farea[f] * fn[f, d]
+    L = 0.0
+    for d in range(dim):
+        L += nn[s, d] * nn[s, d]
+    L = np.sqrt(L) if L > 0.0 else 1.0
+    for d in range(dim):
+        nn[s, d] /= L
+
+
+@njit(cache=True)
+def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0, book=False):
     """Add ``sign`` x the self-contact forces of the state u (n_nodes, dim) to ``f`` (N/m in 2D,
     N in 3D; the step loop passes f_int with sign -1, i.e. adds them as external forces) and fill
     the per-slave outputs and ``scstate``. ``sc`` is the tuple of :meth:`SelfContact.arrays`,
     ``(ptr, idx)`` the candidate list of :func:`build_pairs` and ``(slaves, fneed)`` its
-    :func:`work_lists` (only those slaves can touch; the others' outputs stay as the build left them)."""
+    :func:`work_lists` (only those slaves can touch; the others' outputs stay as the build left them).
+
+    A candidate is tested only when the slave is within r_f (1 + 4 eps) + max(depth, offset) h_s of
+    the facet's current centroid (r_f its current radius): a pair with N_a >= -eps and |g| below
+    that depth is (|x_p - c_f| <= r_f sum |N_a| <= r_f (1 + 4 eps), |x_s - x_p| = |g|), so the test
+    drops no pair; the normals are computed only for the slaves and facets that pass it (the same
+    arithmetic as computing them all, so the forces are the same to the bit).
+
+    ``book``: the step loop's call. The energy booked in ALLIE (``state[S_ENERGY]``) is then minus
+    the work of the self-contact forces, by the trapezoidal rule over [t_{n-1}, t_n],
+    -(F_{n-1} + F_n) . (x_n - x_{n-1}) / 2 per node (exact for a linear spring, so equal to the
+    potential psi while every pair is held), and ``state[S_LOST]`` = booked - psi: the energy of
+    the pairs lost with a compressed spring (beyond the detection depth, off a facet's edge or no
+    longer facing). Without ``book`` (a static evaluation, :func:`forces_at`) the booked energy is
+    restarted at psi(u)."""
     (nodes, facets, nf_ptr, nf_idx, ring_ptr, ring_idx, hs, trib, inv_m, inv_m_near, x_build,
-     fn, farea, nn, p_out, facet_out, gap_out, scpar, state, _lp, _li, _ls, _lf) = sc
+     fn, farea, nn, p_out, facet_out, gap_out, scpar, state, _lp, _li, _ls, _lf,
+     lfac, iwork, fwork) = sc
     dim = facets.shape[1]
-    _facet_normals(X, u, facets, fneed, fn, farea)
-    _node_normals(slaves, nf_ptr, nf_idx, fn, farea, nn)
+    ns, nfac = nodes.shape[0], facets.shape[0]
+    # work arrays (see SelfContact.__init__): stamps of the lazily computed facet reaches and normals
+    # and node normals (iwork[0]: the calls so far), facet centroids and radii, position increments
+    fstamp, rstamp, nstamp = iwork[1:1 + nfac], iwork[1 + nfac:1 + 2 * nfac], iwork[1 + 2 * nfac:]
+    fcen = fwork[:nfac * dim].reshape((nfac, dim))
+    frad = fwork[nfac * dim:nfac * (dim + 1)]
+    dx = fwork[nfac * (dim + 1):].reshape((ns, dim))
+    iwork[0] += 1
+    tick = iwork[0]
     k_area, omega2 = scpar[C_K_AREA], scpar[C_OMEGA2]
     off_frac, eps, facing = scpar[C_OFFSET], scpar[C_EPS], scpar[C_FACING]
+    dfrac = max(scpar[C_DEPTH], scpar[C_DEPTH_HELD], off_frac)
+    grow = 1.0 + 4.0 * eps
+    # the work booking: x_prev, f_prev after the scalars of the state
+    x0 = N_SCSTATE
+    f0 = N_SCSTATE + ns * dim
+    held = state[S_BOOKED] > 0.5 and book
+    booked = state[S_ENERGY] if held else 0.0
+    for s in range(ns):
+        i = nodes[s]
+        for d in range(dim):
+            x = _pos(X, u, i, d)
+            w = x - state[x0 + s * dim + d] if held else 0.0
+            dx[s, d] = w
+            if held:
+                booked -= 0.5 * state[f0 + s * dim + d] * w
+            state[x0 + s * dim + d] = x
+            state[f0 + s * dim + d] = 0.0
     energy = 0.0
     active = 0
     g_min = np.inf
@@ -361,8 +433,25 @@ def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0):
         i = nodes[s]
         depth_frac = scpar[C_DEPTH_HELD] if p_out[s] > 0.0 else scpar[C_DEPTH]
         best, g_best, n0b, n1b, n2b = -1, np.inf, 0.0, 0.0, 0.0
+        rs = dfrac * hs[s]
         for q in range(ptr[s], ptr[s + 1]):
             fc = idx[q]
+            if rstamp[fc] != tick:                   # the facet's centroid and radius now
+                _facet_reach(X, u, facets, fc, fcen, frad)
+                rstamp[fc] = tick
+            r2 = 0.0
+            for d in range(dim):
+                w = _pos(X, u, i, d) - fcen[fc, d]
+                r2 += w * w
+            rr = frad[fc] * grow + rs
+            if r2 > rr * rr * (1.0 + 1e-9):
+                continue
+            if nstamp[s] != tick:
+                _node_normal(X, u, facets, s, nf_ptr, nf_idx, fn, farea, nn, fstamp, tick)
+                nstamp[s] = tick
+            if fstamp[fc] != tick:
+                _facet_normal(X, u, facets, fc, fn, farea)
+                fstamp[fc] = tick
             dot = 0.0
             for d in range(dim):
                 dot += nn[s, d] * fn[fc, d]
@@ -373,7 +462,7 @@ def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0):
                 continue
             if g >= off_frac * hs[s] or g <= -depth_frac * hs[s]:
                 continue
-            if abs(g) < abs(g_best):
+            if abs(g) < abs(g_best) or (abs(g) == abs(g_best) and fc < best):
                 best, g_best, n0b, n1b, n2b = fc, g, n0, n1, n2
         facet_out[s] = best
         if best < 0:
@@ -401,8 +490,23 @@ def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0):
             f[facets[best, 1], d] -= n1b * w
             if dim == 3:
                 f[facets[best, 2], d] -= n2b * w
+            # the force on the body (external): p n_f on the slave, -N_a p n_f on the facet's nodes,
+            # kept for the next step and booked over this step's increment (the trapezoid's 2nd half)
+            w = p * fn[best, d]
+            state[f0 + s * dim + d] += w
+            booked -= 0.5 * w * dx[s, d]
+            for a in range(dim):
+                j = lfac[best, a]
+                wa = (n0b if a == 0 else (n1b if a == 1 else n2b)) * w
+                state[f0 + j * dim + d] -= wa
+                booked += 0.5 * wa * dx[j, d]
+    if not held:
+        booked = energy                                 # the booking starts at the potential
+    state[S_BOOKED] = 1.0 if book else 0.0
     pen_now = max(0.0, -g_min)
-    state[S_ENERGY] = energy
+    state[S_ENERGY] = booked
+    state[S_POTENTIAL] = energy
+    state[S_LOST] = booked - energy
     state[S_ACTIVE] = active
     state[S_PEN_NOW] = pen_now
     state[S_MAX_PEN] = max(state[S_MAX_PEN], pen_now)
@@ -444,15 +548,17 @@ def apply(X, u, f_int, t, sc, lists, fresh):
         return lists
     if fresh or needs_build(X, u, nodes, sc[10], scpar[C_MARGIN]):
         lists = rebuild(X, u, sc)
-    contact_forces(X, u, f_int, t, sc, lists[0], lists[1], lists[2], lists[3], -1.0)
+    contact_forces(X, u, f_int, t, sc, lists[0], lists[1], lists[2], lists[3], -1.0, True)
     return lists
 
 
 @njit(cache=True)
 def forces_at(X, u, sc, f):
-    """Add the self-contact forces of the state u to ``f`` (a fresh candidate list; for checks)."""
+    """Add the self-contact forces of the state u to ``f`` (a fresh candidate list; for checks). A
+    static evaluation: ``state[S_ENERGY]`` = the potential at u, and a step loop that goes on from
+    this state books the work from there."""
     lists = rebuild(X, u, sc)
-    contact_forces(X, u, f, 0.0, sc, lists[0], lists[1], lists[2], lists[3], 1.0)
+    contact_forces(X, u, f, 0.0, sc, lists[0], lists[1], lists[2], lists[3], 1.0, False)
 
 
 @njit(cache=True)
@@ -585,11 +691,17 @@ class SelfContact:
         h = float(np.median(hf)) if nf else 1.0
         self.par[C_MARGIN] = MARGIN * h
         self.par[C_CELL] = 2.0 * h
-        self.state = np.zeros(N_SCSTATE)
+        self.state = np.zeros(N_SCSTATE + 2 * ns * dim)     # the scalars, then x_prev and f_prev (n_s, dim)
         self.state[S_FIRST_T] = -1.0
         # the candidate list kept between advance calls (grown when it does not fit)
         self.list_ptr, self.list_idx = np.zeros(ns + 1, np.int64), np.zeros(max(16, 8 * ns), np.int64)
         self.list_slaves, self.list_facets = np.zeros(ns, np.int64), np.zeros(nf, np.int64)
+        # work arrays of contact_forces: the facets' slave indices; iwork = [calls so far, stamps of the
+        # lazily computed facet normals (n_f), facet reaches (n_f), node normals (n_s)]; fwork =
+        # [facet centroids (n_f x dim), facet radii (n_f), position increments (n_s x dim)]
+        self.lfac = np.ascontiguousarray(lf, np.int64) if nf else np.zeros((0, dim), np.int64)
+        self.iwork = np.zeros(1 + 2 * nf + ns, np.int64)
+        self.fwork = np.zeros(nf * (dim + 1) + ns * dim)
 
     def after_advance(self) -> None:
         """Grow the stored candidate list's buffer when the last one did not fit (it is rebuilt at
@@ -598,6 +710,13 @@ class SelfContact:
         if need > self.list_idx.size:
             self.list_idx = np.zeros(2 * need, np.int64)
         self.state[S_NEED] = 0.0
+
+    def energies(self) -> dict[str, float]:
+        """The self-contact energies at u_n of the last step (J/m in 2D, J in 3D): ``booked`` (in
+        ALLIE: minus the work of the self-contact forces), ``potential`` (the penalty potential of
+        the pairs held) and ``lost`` = booked - potential (the energy of pairs lost while compressed)."""
+        return {"booked": float(self.state[S_ENERGY]), "potential": float(self.state[S_POTENTIAL]),
+                "lost": float(self.state[S_LOST])}
 
     def invalidate(self) -> None:
         """The stored candidate list no longer matches the state (a checkpoint was loaded)."""
@@ -612,7 +731,8 @@ class SelfContact:
         return (self.nodes, self.facets, self.nf_ptr, self.nf_idx, self.ring_ptr, self.ring_idx, self.hs,
                 self.trib, self.inv_m, self.inv_m_near, self.x_build, self.fn, self.farea, self.nn,
                 self.p, self.facet, self.gap, self.par, self.state,
-                self.list_ptr, self.list_idx, self.list_slaves, self.list_facets)
+                self.list_ptr, self.list_idx, self.list_slaves, self.list_facets,
+                self.lfac, self.iwork, self.fwork)
 
     def omega2(self) -> float:
         """Upper bound (1/s^2) on what the self-contact springs add to the highest eigenvalue (see
