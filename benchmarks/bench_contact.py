@@ -39,7 +39,7 @@ def self_contact_cost(overrides, repeats=7, steps=2000) -> dict:
     for r in range(repeats):
         for name in (("on", "off") if r % 2 == 0 else ("off", "on")):
             ig.set_self_contact(on if name == "on" else off)
-            ig.load_state(state if name == "on" else {k: v for k, v in state.items() if k != "sc_p"})
+            ig.load_state(state if name == "on" else {k: v for k, v in state.items() if k not in ("sc_p", "sc_state")})
             ig.advance_to(ig.time + frame)                 # first call of the pair: not timed
             n0, t0 = ig.steps, time.perf_counter()
             while ig.steps - n0 < steps:
