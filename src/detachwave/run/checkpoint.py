@@ -56,7 +56,7 @@ def numerics_hash() -> str:
 
 #: the run loop's plain values (numbers, bools, None) and lists of number tuples that are saved
 #: when the Run has them (the set changes as the run loop grows; a missing one is not saved)
-SCALARS = ("frame_index", "e_scale", "wall", "fold_time", "fold_x", "next_field", "sc_active")
+SCALARS = ("frame_index", "e_scale", "wall", "next_field", "sc_active")
 SEQUENCES = ("sc_events",)
 
 
