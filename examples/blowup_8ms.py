@@ -204,7 +204,7 @@ def figure(fixed, adaptive, path, title=""):
     pc = PolyCollection(polys, array=L * 1e6, cmap="viridis", edgecolors="k", linewidths=0.3)
     ax.add_collection(pc)
     fig.colorbar(pc, ax=ax, label=r"current element length $L_e(x)$ ($\mu$m)", shrink=0.7, location="bottom")
-    ax.add_collection(PolyCollection([x[el[e]] * 1e3], facecolors="none", edgecolors="r", linewidths=2.0))
+    ax.add_collection(PolyCollection([x[el[e]] * 1e3], facecolors="red", alpha=0.45, edgecolors="r", linewidths=2.0))
     if ec != e:
         ax.add_collection(PolyCollection([x[el[ec]] * 1e3], facecolors="none", edgecolors="m", linewidths=1.5,
                                          linestyles="--"))
@@ -227,11 +227,12 @@ def figure(fixed, adaptive, path, title=""):
         ax.plot(r["t"] * 1e3, r["dt"] * 1e6, color=col, lw=1.8, ls="--", zorder=z, label=r"$\Delta t$ used, " + lab)
     ax.plot(fixed["t"] * 1e3, fixed["dt_eig"] * 1e6, color="k", lw=0.8, zorder=4,
             label=r"$\min_e 2/\omega_e(x)$ (undamped element bound), fixed step")
-    ax.set_ylim(0, 1.6 * max(fixed["dt"].max(), fixed["dt_crit"][:last_sound(fixed)].max()) * 1e6)
+    ax.set_ylim(0, 2.0 * max(fixed["dt"].max(), fixed["dt_crit"][:last_sound(fixed)].max()) * 1e6)
+    ax.set_xlim(-0.02, max(1.0, 1.6 * fixed["t"][-1] * 1e3))
     ax.set_xlabel(r"time after the slide start $t - t_s$ (ms)")
     ax.set_ylabel(r"time step ($\mu$s)")
-    ax.legend(fontsize=7, loc="lower left")
-    ax.set_title(r"(b) stable step of the deformed mesh vs the step used", fontsize=8)
+    ax.legend(fontsize=6.5, loc="upper right", ncol=2)
+    ax.set_title(r"(b) stable step of the deformed mesh vs the step used (first ms)", fontsize=8)
     # (c) min det F
     ax = fig.add_subplot(gs[1, 1])
     for r, lab, col in ((fixed, "fixed step", "C3"), (adaptive, "step re-evaluated", "C0")):

@@ -18,10 +18,14 @@ One step (called after the element pass, before the predictor, from u_n, like th
 
 The force is the exact gradient of the penalty potential psi = k_s (offset_s - g)^2 / 2 (for a
 closest-point projection dg/dx_a = -N_a n_f; the normal's variation is orthogonal to x_s - x_p),
-so it is conservative and its potential is booked as an energy (:data:`S_ENERGY`, at u_n, the
-time of the element energies): the integrators add it to ALLIE (like Abaqus, whose strain
-energy holds the penalty contact energy), so ETOTAL closes with self-contact. The force pair is
-equal and opposite (sum N_a = 1) and has no moment (x_s - x_p is along n_f).
+so it is conservative. The energy booked in ALLIE (:data:`S_ENERGY`, at u_n, the time of the
+element energies; like Abaqus, whose strain energy holds the penalty contact energy) is minus the
+work of the self-contact forces, by the trapezoidal rule per node,
+E_n = E_{n-1} - (F_{n-1} + F_n) . (x_n - x_{n-1}) / 2: exact for a linear spring, so E = psi
+(:data:`S_POTENTIAL`) while every pair is held, and ETOTAL still closes when a pair is lost with a
+compressed spring (beyond the detection depth, off a facet's edge, no longer facing) or found
+already penetrating; the difference E - psi is reported on its own (:data:`S_LOST`). The force
+pair is equal and opposite (sum N_a = 1) and has no moment (x_s - x_p is along n_f).
 
 Penalty stiffness (``par[C_K_AREA]`` = 0, automatic): per slave k_s = r w^2 / (2 (1/m_s + max_a 1/m_a)), a over
 the nodes of the slave's own facets (the partner's masses, alike where two surfaces meet),
@@ -36,12 +40,13 @@ k = k_area * trib_s (trib_s: the node's reference tributary length / area).
 Search: a Verlet list of candidate (slave, facet) pairs within reach = facet radius (1 + 2 eps) +
 max(depth, offset) h_s + margin, found on a uniform grid of cells of about two surface element
 sizes (the facets binned by their box, each slave scanning the cells within max(depth, offset)
-h_s of it; only the surface, never all pairs), rebuilt when a surface node has moved more than
-margin / 2 since the last build relative to the surface's mean motion (two nodes then approach
-by at most the margin) and at the start
-of every ``advance`` call. Each step only the slaves with candidates (and the facets they need)
-are visited. The result does not depend on when the list was built (the list is a superset of
-the pairs in range).
+h_s of it; only the surface, never all pairs), rebuilt when two surface nodes may have approached
+each other by the margin since the last build (the two largest displacements relative to the
+surface's mean motion add up to more than the margin) and when no list is stored (first call, a
+checkpoint loaded). Each step visits only the slaves with candidates, tests a candidate only when
+the slave is within reach of the facet's current centroid, and computes normals only for the
+slaves and facets that pass. The result does not depend on when the list was built (the list is
+a superset of the pairs in range; of two facets at the same |g| the lower index wins).
 """
 from __future__ import annotations
 
@@ -74,7 +79,8 @@ S_VALID = 13      # 1 when the stored candidate list (buffers of :meth:`SelfCont
 S_NIDX, S_NSL, S_NFN = 14, 15, 16       # its lengths (candidates, slaves with candidates, facets needed)
 S_NEED = 17       # candidates of the last list that did not fit the buffer (the integrator grows it)
 S_POTENTIAL = 18  # J/m (2D) or J: penalty potential psi at u_n of the last step (the pairs held now)
-S_LOST = 19       # J/m (2D) or J: booked energy S_ENERGY - S_POTENTIAL (pairs lost with energy in them)
+S_LOST = 19       # J/m (2D) or J: S_ENERGY - S_POTENTIAL: energy of pairs lost while compressed (> 0)
+                  # or found already penetrating (< 0), booked but no longer (or never) in psi
 S_BOOKED = 20     # 1 once the work booking has a previous step (x_prev, f_prev below)
 N_SCSTATE = 21
 # after the N_SCSTATE scalars, ``state`` holds the previous step's surface positions x_prev and
@@ -714,7 +720,8 @@ class SelfContact:
     def energies(self) -> dict[str, float]:
         """The self-contact energies at u_n of the last step (J/m in 2D, J in 3D): ``booked`` (in
         ALLIE: minus the work of the self-contact forces), ``potential`` (the penalty potential of
-        the pairs held) and ``lost`` = booked - potential (the energy of pairs lost while compressed)."""
+        the pairs held) and ``lost`` = booked - potential (pairs lost while compressed add to it,
+        pairs found already penetrating subtract from it)."""
         return {"booked": float(self.state[S_ENERGY]), "potential": float(self.state[S_POTENTIAL]),
                 "lost": float(self.state[S_LOST])}
 
