@@ -10,6 +10,7 @@ and written by meshio.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -497,3 +498,72 @@ def test_simulate_takes_a_meshio_mesh(tmp_path):
     kept = detachwave.load_config(tmp_path / "given" / "config.toml")
     assert kept.geometry.kind == "mesh" and Path(kept.geometry.mesh_file) == (tmp_path / "given" / "mesh.inp").resolve()
     assert np.array_equal(I.from_geometry(kept.geometry).mesh.nodes, disk.nodes)
+
+
+# ---------------------------------------------------------------------------------------------- docs/own-sample.md
+DOC = Path(__file__).resolve().parents[2] / "docs" / "own-sample.md"
+
+
+def doc_blocks() -> list[tuple[str, str, list[str]]]:
+    """(language, text, files it creates) of the page's fenced blocks marked
+    ``<!-- doctest: run [creates=A,B] -->`` (the marker of tests/test_docs_commands.py)."""
+    lines, out = DOC.read_text().splitlines(), []
+    for i, line in enumerate(lines):
+        opts = line.strip()
+        if not (opts.startswith("<!-- doctest:") and opts.endswith("-->")):
+            continue
+        opts = opts[len("<!-- doctest:"):-3].split()
+        assert "run" in opts and lines[i + 1].strip().startswith("```"), f"own-sample.md:{i + 1}"
+        lang = lines[i + 1].strip()[3:]
+        end = next(j for j in range(i + 2, len(lines)) if lines[j].strip() == "```")
+        creates = [p for o in opts if o.startswith("creates=") for p in o[len("creates="):].split(",")]
+        indent = len(lines[i + 1]) - len(lines[i + 1].lstrip())            # blocks inside list items
+        out.append((lang, "\n".join(x[indent:] for x in lines[i + 2:end]) + "\n", creates))
+    return out
+
+
+def _solves(text: str) -> bool:
+    """Does a block run the solver or the analysis (not --dry-run)?"""
+    return "simulate(" in text or "detachwave analyze" in text or \
+        any(line.startswith("detachwave run") and "--dry-run" not in line for line in text.splitlines())
+
+
+def run_page(tmp_path, solvers: bool) -> None:
+    """Run the page's blocks (those that run the solver only with ``solvers``) in a scratch folder
+    where its examples/ paths resolve: each exits 0 and leaves the files it names."""
+    gmsh_or_skip()
+    (tmp_path / "examples").symlink_to(PARTS.parent, target_is_directory=True)
+    blocks = doc_blocks()
+    assert [lang for lang, _, _ in blocks].count("bash") >= 4 and "../shared" not in DOC.read_text()
+    env = {**os.environ, "PATH": os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])}
+    for lang, text, creates in blocks:
+        if _solves(text) and not solvers:
+            continue
+        cmd = ["bash", "-euo", "pipefail", "-c", text] if lang == "bash" else [sys.executable, "-c", text]
+        done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+        assert done.returncode == 0, f"{text}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+        for name in creates:
+            assert (tmp_path / name).exists(), f"{text}: no {name}"
+
+
+def test_own_sample_page_meshes(tmp_path):
+    """The page's commands that make the parts, check the cost (--dry-run) and convert the mesh to
+    .inp: the .inp copy imports to the gmsh mesh's arrays, the 3D part is hexahedra. ~10 s."""
+    run_page(tmp_path, solvers=False)
+    a, b = (I.read_mesh(tmp_path / "my_part" / f"half_disk.{ext}", units="mm") for ext in ("msh", "inp"))
+    assert np.array_equal(a.mesh.nodes, b.mesh.nodes) and np.array_equal(a.mesh.elements, b.mesh.elements)
+    assert np.array_equal(a.contact, b.contact) and np.array_equal(a.anchor, b.anchor)
+    assert I.read_mesh(tmp_path / "my_tread3d" / "tread_block_3d.msh", units="mm").dim == 3
+
+
+@pytest.mark.slow
+def test_own_sample_page(tmp_path):
+    """All the page's commands, as a user runs them: the run completes within the Coulomb bound,
+    and the Python run (simulate with the meshio.Mesh) gives the command line's run bit for bit.
+    ~40 s with a warm numba cache."""
+    run_page(tmp_path, solvers=True)
+    import xarray as xr
+    ds = xr.load_dataset(tmp_path / "my_part" / "run" / "result.nc")
+    _check_run(ds, 1.5)
+    py = xr.load_dataset(tmp_path / "my_python_run" / "result.nc")
+    assert np.array_equal(py.normal_force.values, ds.normal_force.values)
