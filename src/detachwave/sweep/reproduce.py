@@ -40,7 +40,6 @@ STUDY_KEYS = ("description", "set", "axes", "skip")
 STATE = "reproduce.json"
 PAGE = "reproduction.md"
 NUMBERS = "reproduction.json"
-FIGURES = "reproduction"
 SPECS = "specs"
 BASE = "demo"                 # the sweeps' base: the package defaults (the 2D paper case)
 
@@ -312,7 +311,9 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
                            figure_format=figure_format, security=security)
     command = command or (f"detachwave reproduce -o {out_dir} --preset {parsed.name}"
                           + (" --quick" if quick else ""))
-    page = write_page(parsed, out_dir, outcomes, figure_format=figure_format, command=command)
+    full = tuple(cost_lines(load_preset(parsed.source, quick=False), workers))
+    page = write_page(parsed, out_dir, outcomes, figure_format=figure_format, command=command,
+                      full_cost=full)
     return page, outcomes
 
 

@@ -51,6 +51,7 @@ THREE_D = ("hemisphere", "hemisphere_cap")
 EXPERIMENT_E = (0.3e6, 1.5e6)           # Pa
 EXPERIMENT_RHO = 1150.0                 # kg/m^3
 EXPERIMENT_K_MU = 20.0
+FIGURES = "reproduction"        # DIR/reproduction/: the figures of the page
 CLAIM_ORDER = ("1", "2", "3", "4", "5a", "5b", "6a", "6b", "7")
 
 
@@ -576,18 +577,23 @@ def all_figures(preset, data: dict, m: dict) -> tuple[dict, dict]:
 # ---- the page -----------------------------------------------------------------------------------------
 
 def _settings_table(preset) -> pd.DataFrame:
-    rows = []
-    for study in preset.studies:
-        for key, value in study.fixed.items():
-            rows.append({"study": study.name, "key": key, "value": json.dumps(value)})
-        for key, values in study.axes.items():
-            rows.append({"study": study.name, "key": f"{key} (axis)", "value": json.dumps(values)})
+    """The preset's keys: those every study shares once (study "all"), then each study's own."""
+    studies = preset.studies
+    common = {k: v for k, v in studies[0].fixed.items()
+              if all(k in s.fixed and s.fixed[k] == v for s in studies)} if studies else {}
+    rows = [{"study": "all", "key": k, "value": json.dumps(v)} for k, v in common.items()]
+    for study in studies:
+        rows += [{"study": study.name, "key": k, "value": json.dumps(v)}
+                 for k, v in study.fixed.items() if k not in common]
+        rows += [{"study": study.name, "key": f"{k} (axis)", "value": json.dumps(v)}
+                 for k, v in study.axes.items()]
     return pd.DataFrame(rows)
 
 
 def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
-               command: str = "detachwave reproduce") -> Path:
-    """DIR/reproduction.md (+ reproduction.json and the figures in DIR/reproduction/)."""
+               command: str = "detachwave reproduce", full_cost: tuple = ()) -> Path:
+    """DIR/reproduction.md (+ reproduction.json and the figures in DIR/reproduction/);
+    ``full_cost``: the lines of the full variant's estimated cost, shown on the page."""
     from detachwave._version import __version__
     from detachwave.plot.report import _save
     from detachwave.sweep import store
@@ -651,9 +657,13 @@ def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
     blocks += [Block("heading", "Run settings (the preset)"), Block("table", _settings_table(preset)),
                Block("heading", "Evidence of the claims (detachwave.sweep.claims)"),
                Block("table", claims[["claim", "evidence"]]),
+               Block("heading", "Cost"),
+               Block("text", f"Worker time of these runs: {worker:.0f} s. Estimated cost of the full "
+                     f"variant of preset `{preset.name}` (detachwave.run.estimate, as `--dry-run` "
+                     "prints it): " + ("; ".join(full_cost) or "not computed") + "."),
                Block("heading", "Commands"),
                Block("text", f"`{command}` made this page; rerun it to resume. Each study's report: "
-                     + ", ".join(f"`detachwave report {o.folder}`" for o in outcomes) + ". The cost of "
+                     + ", ".join(f"`detachwave report DIR/{o.name}`" for o in outcomes) + ". The cost of "
                      f"the full variant: `detachwave reproduce -o DIR --preset {preset.name} --dry-run`. "
                      "docs/reproduction.md is a verbatim copy of this page with its figures "
                      "(`cp DIR/reproduction.md docs/ && cp -r DIR/reproduction docs/`), to be made "
