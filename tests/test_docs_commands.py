@@ -143,7 +143,7 @@ def test_pages_are_marked_up():
         found = [b for b in blocks(page) if b.run]
         assert len(found) >= 4, page
         assert all(b.lang in ("bash", "python", "console") for b in found), page
-        assert "../shared" not in (DOCS / page).read_text()
+        assert os.pardir + "/shared" not in (DOCS / page).read_text()
     assert console_commands("$ a \\\n  --b\nout\n$ c\n") == "a \\\n  --b\nc\n"
 
 
