@@ -90,9 +90,9 @@ def test_bad_presets_are_refused(tmp_path, make_spec):
 def test_dry_run_prints_the_estimated_cost(tmp_path, capsys):
     from detachwave.run.estimate import estimate, format_seconds, total
 
-    assert main(["reproduce", "-o", str(tmp_path / "out"), "--dry-run", "--preset", "paper"]) == 0
+    assert main(["reproduce", "-o", str(tmp_path / "out"), "--dry-run", "--preset", "paper", "--quick"]) == 0
     out = capsys.readouterr().out
-    points = [p for ps in rp.plans(rp.load_preset("paper")).values() for p in ps]
+    points = [p for ps in rp.plans(rp.load_preset("paper", quick=True)).values() for p in ps]
     expected = format_seconds(total([estimate(p.config) for p in points])["wall_time"])
     assert f"in all: {len(points)} runs" in out and expected in out
     assert not (tmp_path / "out").exists()                   # a dry run writes nothing
@@ -172,7 +172,8 @@ def test_another_preset_or_a_foreign_folder_is_refused(tiny, tmp_path, capsys):
 
 
 def test_figures_label_their_axes_with_symbols_and_units(tiny):
-    """Every axis of every figure: a name, a $symbol$ and (units)."""
+    """Every axis of every figure: a name, a $symbol$ and (units); colour bars a $symbol$
+    (dimensionless ones carry no unit, detachwave.plot.figures.axis_label)."""
     from detachwave.sweep.reproduce import load_preset
 
     preset, out, _, _ = tiny
@@ -180,17 +181,19 @@ def test_figures_label_their_axes_with_symbols_and_units(tiny):
     for name in ("E", "rho"):
         table, fronts, fits, meta = rf.study_data(out / name)
         data[name] = (table, fronts, fits, {**meta, "_folder": out / name})
-    table = pd.concat([d[0] for d in data.values()], ignore_index=True)
+    table, _ = rf.combined(data)
     figs, notes = rf.all_figures(load_preset(preset), data, rf.master_curve(table))
-    assert not notes
+    assert not notes and len(figs) == 7
     for name, (fig, _caption) in figs.items():
+        main_axes = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+        assert main_axes[0].get_xlabel() and main_axes[0].get_ylabel(), name
         for ax in fig.axes:
-            if ax.get_label() == "<colorbar>":
-                label = ax.get_ylabel() or ax.get_xlabel()
-                assert "$" in label and "(" in label, (name, label)
-                continue
-            for label in (ax.get_xlabel(), ax.get_ylabel()):
-                assert "$" in label and "(" in label and label.endswith(")"), (name, label)
+            labels = [label for label in (ax.get_xlabel(), ax.get_ylabel()) if label]
+            assert labels, name                       # a twin axis has its y label only
+            for label in labels:
+                assert "$" in label, (name, label)
+                if ax in main_axes:
+                    assert label.endswith(")") and "(" in label, (name, label)
 
 
 # ---- the rules against independent computations ------------------------------------------------

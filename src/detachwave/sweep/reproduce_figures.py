@@ -199,7 +199,7 @@ def combined(data: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
     by the study (``E/E1.1e6_V3-...``: ids are unique within a sweep only)."""
     tables, fronts = [], []
     for name, (table, front, *_rest) in data.items():
-        tables.append(table.assign(study=name, point=name + "/" + table["point"].astype(str)))
+        tables.append(table.copy().assign(study=name, point=name + "/" + table["point"].astype(str)))
         fronts.append(front.assign(point=name + "/" + front["point"].astype(str)))
     return pd.concat(tables, ignore_index=True), pd.concat(fronts, ignore_index=True)
 
