@@ -446,7 +446,7 @@ def from_meshio(m, units: str = "m", sets: Mapping[str, str] | None = None,
 
     # placement on the substrate: the lowest contact node on y = 0 (2D) / z = 0 (3D)
     up = dim - 1
-    shift = -float(nodes[contact, up].min())
+    shift = 0.0 - float(nodes[contact, up].min())         # (0.0 - 0.0 is +0.0)
     if shift != 0.0:
         nodes = nodes.copy()
         nodes[:, up] += shift
