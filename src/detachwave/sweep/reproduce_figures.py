@@ -566,9 +566,11 @@ def all_figures(preset, data: dict, m: dict) -> tuple[dict, dict]:
     source = "3d" if "3d" in data and best_slice(data["3d"][2], E_KEY) is not None else "E"
     if source in data:
         t, f, fits, _ = data[source]
-        figs["fig4c_frequency_vs_E"] = (figure_scaling(t, f, best_slice(fits, E_KEY), "frequency"),
+        chosen = best_slice(fits, E_KEY)
+        at = f", {_slice_label(chosen)}" if chosen is not None else ""
+        figs["fig4c_frequency_vs_E"] = (figure_scaling(t, f, chosen, "frequency"),
                                         "Fig. 4c: frequency of forward fronts crossing the scratch "
-                                        f"line against E ({'3D runs' if source == '3d' else '2D runs: no 3D slice'})")
+                                        f"line against E ({'3D runs' if source == '3d' else '2D runs: no 3D slice'}{at})")
     table, _ = combined(data)
     figs["master_curve"] = (figure_master_curve(table, m), "The master curve: forward front speed / "
                             "c_R against V / c_R, every run")
