@@ -20,7 +20,7 @@ import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic
 
 NB = 128            # elements per block: the block's buffers stay in L1/L2 until scattered
 RS = NB + 8         # row stride of the block buffers (doubles): not a multiple of 4 KiB apart
@@ -113,22 +113,12 @@ def inv_cbrt_poly(J):
     return y * (4.0 - J * y * y * y) * (1.0 / 3.0)
 
 
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
 def put(out, k, r, lo, hi):
     """``out[i RS + k] = r[i]`` for lo <= i < hi: element k's values ``r`` (a tuple of floats) into
-    the rows of a block buffer. In the kernels (:func:`_put`) one explicit store per tuple element,
-    each under its constant test lo <= i < hi, which the compiler folds: a loop indexing the tuple
-    would stop the element loop from vectorizing (docs/numerics.md)."""
+    the rows of a block buffer (constant bounds: the loop unrolls and stays in SIMD lanes)."""
     for i in range(lo, hi):
         out[i * RS + k] = r[i]
-
-
-@overload(put, inline="always")
-def _put(out, k, r, lo, hi):
-    lines = ["def impl(out, k, r, lo, hi):"]
-    lines += [f"    if lo <= {i} and {i} < hi:\n        out[{i} * RS + k] = r[{i}]" for i in range(len(r))]
-    scope = {"RS": RS}
-    exec("\n".join(lines + ["    return"]), scope)          # noqa: S102 (generated from the tuple's length)
-    return scope["impl"]
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
