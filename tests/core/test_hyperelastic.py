@@ -159,7 +159,10 @@ def test_neo_hookean_limit_equals_the_package_law():
 
 
 def test_neo_hookean_limit_is_bit_identical_in_the_compiled_functions():
-    # law 1 with C01 = 0 and law 2 with C20 = C30 = 0 add exact zeros to law 0's arithmetic
+    # law 2 with C20 = C30 = 0 (2D, 3D) and law 1 with C01 = 0 (3D) add exact zeros to law 0's
+    # arithmetic: the same bits. The plane-strain Mooney-Rivlin function forms the deviator
+    # another way (Cayley-Hamilton for the in-plane b^2): round-off, the scale of
+    # test_compiled_stress_equals_the_python_law
     rng = np.random.default_rng(22)
     F3 = np.array([random_F(rng) for _ in range(200)])
     F2 = np.array([random_F(rng, True)[:2, :2] for _ in range(200)])
@@ -168,7 +171,10 @@ def test_neo_hookean_limit_is_bit_identical_in_the_compiled_functions():
         t0, p0 = fn(hk.NEO_HOOKEAN, cm, F)
         for law in (hk.MOONEY_RIVLIN, hk.YEOH):
             t, p = fn(law, cm, F)
-            assert np.array_equal(t, t0)
+            if law == hk.MOONEY_RIVLIN and fn is hk.stress_2d:
+                assert np.abs(t - t0).max() < 8 * EPS * (np.abs(t0).max() + cm[4])
+            else:
+                assert np.array_equal(t, t0)
             assert np.allclose(p, p0, rtol=1e-13, atol=0)
 
 

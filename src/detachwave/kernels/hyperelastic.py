@@ -63,24 +63,26 @@ def _nh_2d(cm, J, c, b11, b22, b12):
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
 def _mr_2d(cm, J, c, b11, b22, b12):
+    # plane strain: the in-plane block of b^2 is t2 b - d2 I (Cayley-Hamilton, t2 = b11 + b22,
+    # d2 = det of the block = J^2), (b^2)33 = 1, so tr b^2 = t2^2 - 2 d2 + 1 and I2 = t2 + d2
     C10, C01, K = cm[C_10], cm[C_01], cm[C_K]
     jm23 = c * c
     jm43 = jm23 * jm23
-    I1 = b11 + b22 + 1.0
-    trb3 = I1 * (1.0 / 3.0)
-    q11 = b11 * b11 + b12 * b12                 # b^2 (b33 = 1, b13 = b23 = 0)
-    q22 = b22 * b22 + b12 * b12
-    q12 = b12 * (b11 + b22)
-    trq = q11 + q22 + 1.0
-    trq3 = trq * (1.0 / 3.0)
-    I1b = jm23 * I1
-    I2b = jm43 * (0.5 * (I1 * I1 - trq))
+    t2 = b11 + b22
+    d2 = J * J
+    I1b = jm23 * (t2 + 1.0)
+    I2b = jm43 * (t2 + d2)
     a = 2.0 * (C10 + C01 * I1b) * jm23          # tau_dev = dev(a b - g b^2)
     g = (2.0 * C01) * jm43
+    h = a - g * t2                              # a b - g b^2 = h b + g d2 I in the plane, a - g out of it
+    gd = g * d2
+    s11 = h * b11 + gd
+    s22 = h * b22 + gd
+    s33 = a - g
+    m = (s11 + s22 + s33) * (1.0 / 3.0)
     pe = K * J * (J - 1.0)
     psi = C10 * (I1b - 3.0) + C01 * (I2b - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0)
-    return (a * (b11 - trb3) - g * (q11 - trq3) + pe, a * (b22 - trb3) - g * (q22 - trq3) + pe,
-            a * (1.0 - trb3) - g * (1.0 - trq3) + pe, a * b12 - g * q12, psi)
+    return s11 - m + pe, s22 - m + pe, s33 - m + pe, h * b12, psi
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
