@@ -22,7 +22,7 @@ Usage::
 
     python examples/convergence_suspects.py -o runs/suspects            # the docs' table (~1 h on one core)
     python examples/convergence_suspects.py -o runs/suspects --quick    # demo-quick times, 0.2 / 0.1 mm (~1-2 min)
-    python examples/convergence_suspects.py -o runs/suspects --settings sw,sw_no_damping --sizes 1e-4,5e-5
+    python examples/convergence_suspects.py -o runs/suspects --settings sw,sw_prakash_clifton_10um --sizes 2e-4,1e-4,5e-5
 
 Runs that exist in ``OUT/<setting>/h<size>`` (with a result.nc) are reused; ``--rerun`` redoes
 them. Writes ``OUT/suspects.csv`` and ``OUT/suspects.md``. docs/convergence.md gives the table
