@@ -128,6 +128,9 @@ TIME_SERIES = (
     _v("ALLFD", T, "J m-1", "frictional dissipation", units_3d="J"),
     _v("ALLWK", T, "J m-1", "external work", units_3d="J"),
     _v("ETOTAL", T, "J m-1", "energy balance ALLKE + ALLIE + ALLVD + ALLFD - ALLWK", units_3d="J"),
+    _v("frame_time_step", T, "s", "time step used over the interval ending at the frame",
+       comment="solver.adaptive_time_step: min(time_step, safety_factor x stable step of the deformed mesh), "
+               "evaluated at the start of the interval; the parameter time_step is the initial step"),
 )
 
 FIELDS = (
@@ -191,6 +194,8 @@ PARAMETERS = (
        comment="at the start of sliding; NaN before it"),
     _v("time_step", (), "s", "time step of the explicit integration"),
     _v("stable_time_step", (), "s", "element-by-element stable time step"),
+    _v("min_time_step", (), "s", "smallest time step of the run",
+       comment="below time_step where solver.adaptive_time_step shrank it for deformed elements"),
     _v("penalty_time_step", (), "s", "stable time step of the penalty springs",
        comment="-1 with kinematic contact (no penalty springs)"),
     _v("stiffness_damping", (), "s", "Kelvin-Voigt damping coefficient beta"),

@@ -160,6 +160,7 @@ class Solver(_Section):
     safety_factor: float = Field(0.9, gt=0, le=1.0)
     time_step: float = Field(0.0, ge=0)
     force_time_step: bool = False
+    adaptive_time_step: bool = True
     bulk_viscosity_linear: float = Field(0.06, ge=0)
     bulk_viscosity_quadratic: float = Field(1.2, ge=0)
     hourglass_stiffness: float = Field(0.05, ge=0)

@@ -23,7 +23,6 @@ from detachwave.kernels import viscoelastic as VE
 from detachwave.kernels.elements import vis_state
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
 from detachwave.kernels.surface import energy_sums
-from detachwave.model3d import h8_geometry
 
 
 @dataclass(frozen=True)
@@ -243,16 +242,25 @@ class Explicit:
         """Sum of the friction forces on the elastomer along x and y (N/m or N; y is 0 in 2D)."""
         return float(self.acc[step.A_FT]), float(self.acc[step.A_FTY])
 
-    def current_stable_step(self, b1: float) -> float:
-        """Stable step of the deformed mesh (s): min L_e(x) / c_d (sqrt(1 + b1^2) - b1), L_e the
-        element's characteristic length in the deformed positions (the model's geometry)."""
-        x = self.model.mesh.nodes + self.u
-        if self.dim == 2:
-            xe = x[self.model.mesh.elements]
-            area = 0.5 * np.sum(xe[..., 0] * np.roll(xe[..., 1], -1, axis=1)
-                                - np.roll(xe[..., 0], -1, axis=1) * xe[..., 1], axis=1)
-            diag = np.maximum(np.linalg.norm(xe[:, 2] - xe[:, 0], axis=1), np.linalg.norm(xe[:, 3] - xe[:, 1], axis=1))
-            length = np.min(area / diag)
-        else:
-            length = h8_geometry(x, self.model.mesh.elements)[3].min()
-        return float(length / self.model.dilatational_speed * (np.sqrt(1 + b1 * b1) - b1))
+    def set_time_step(self, dt: float) -> None:
+        """The step (s) of the next steps; the clock keeps the previous one (dt_prev), so the
+        central-difference update and the energy booking use dt_avg = (dt + dt_prev) / 2 across
+        the change."""
+        self.clock[1] = float(dt)
+
+    def current_stable_step(self, b1: float | None = None) -> float:
+        """Stable step of the deformed mesh (s), before the safety factor
+        (:mod:`detachwave.kernels.stable_step`): min_e L_e(x) / c_d (sqrt(1 + xi_e^2) - xi_e),
+        xi_e = b1 + t_d c_d / L_e(x), L_e the model's characteristic length on x = X + u, combined
+        with the springs' bound :attr:`omega2_springs` (1/s^2: the penalty and self-contact
+        springs, set by the setup) as 2 / sqrt((2 / dt_el)^2 + omega2_springs). ``b1``: the
+        linear bulk viscosity (default: the integrator's)."""
+        from detachwave.kernels.stable_step import DeformedStableStep
+        b1 = float(self.par[step.P_B1]) if b1 is None else float(b1)
+        d = getattr(self, "_deformed_step", None)
+        if d is None or d.b1 != b1:
+            d = self._deformed_step = DeformedStableStep(self.model.mesh.nodes, self.model.mesh.elements,
+                                                         self.model.dilatational_speed, b1,
+                                                         float(self.par[step.P_STIFFNESS_DAMPING_TIME]))
+        d.omega2_springs = float(getattr(self, "omega2_springs", 0.0))
+        return d(self.u)

@@ -84,6 +84,7 @@ class Run:
 
     def __init__(self, setup: Setup, out_dir: Path, resume: bool = False):
         self.setup, self.out_dir = setup, Path(out_dir)
+        self.dt_initial = setup.integrator.dt      # s, the step of the undeformed mesh (before a resume's state)
         self.sample = FrameSampler(setup)
         self.frame_index = 0
         self.snapshots: dict[str, tuple[float, np.ndarray]] = {}
@@ -133,6 +134,7 @@ class Run:
 
     def record(self) -> None:
         scalars = self.sample()
+        scalars["frame_time_step"] = self.setup.integrator.dt      # the step of the interval just ended
         self.recorder.append(self.setup.integrator.time, scalars, self.sample.contact, self.sample.gap)
         self.e_scale = max(self.e_scale, abs(scalars["ALLWK"]), scalars["ALLKE"] + scalars["ALLIE"])
         self._snapshots()
@@ -188,6 +190,40 @@ class Run:
         self._self_contact_events()
         if ig.time >= setup.schedule.end * (1 - 1e-12):
             return "completed"
+        return None
+
+    MIN_STEP_FRACTION = 0.01    # the adaptive step may not fall below this fraction of the initial one
+    # steps at least between two evaluations of the deformed stable step, by dimension: the pass costs
+    # ~0.14 (Q4) and ~0.5 (H8) of one step (docs/numerics.md), so frames of fewer steps than this
+    # re-evaluate every few frames and the pass stays at ~2 % of the run
+    ADAPT_MIN_STEPS = {2: 8, 3: 24}
+
+    def adapt_time_step(self) -> str | None:
+        """solver.adaptive_time_step (not with force_time_step): the step of the next frame interval,
+        dt = min(initial step, safety_factor x the deformed mesh's stable step)
+        (:meth:`~detachwave.integrate.explicit.Explicit.current_stable_step`, with the penalty and
+        self-contact springs); it shrinks while elements are sheared or compressed and comes back
+        when they recover. Evaluated at a frame when :attr:`ADAPT_MIN_STEPS` steps have passed
+        since the last evaluation (at every frame of that many steps or more). Returns the instability message when dt would fall below
+        :attr:`MIN_STEP_FRACTION` of the initial step, else None."""
+        sv, ig = self.setup.config.solver, self.setup.integrator
+        if not sv.adaptive_time_step or sv.force_time_step:
+            return None
+        last = getattr(self, "_adapted_at", None)
+        if last is not None and ig.steps - last < self.ADAPT_MIN_STEPS[self.setup.body.dim]:
+            return None
+        self._adapted_at = ig.steps
+        dt = min(self.dt_initial, sv.safety_factor * ig.current_stable_step())
+        if not dt >= self.MIN_STEP_FRACTION * self.dt_initial:       # NaN too
+            d = ig._deformed_step
+            e = int(np.argmin(d.lengths))
+            xc = (self.setup.mesh.nodes + ig.u)[self.setup.mesh.elements[e]].mean(axis=0)
+            return (f"unstable: the stable step of the deformed mesh fell to {dt / sv.safety_factor:.3g} s, below "
+                    f"{self.MIN_STEP_FRACTION:g} of the initial step {self.dt_initial:.3g} s / safety_factor, at "
+                    f"t = {ig.time * 1e3:.4f} ms: element {e} at ({xc[0] * 1e3:.2f}, {xc[1] * 1e3:.2f}) mm is "
+                    f"crushed (length {d.lengths[e]:.3g} m); likely the loading (indentation, friction or sliding "
+                    "speed) is too severe for this mesh")
+        ig.set_time_step(dt)
         return None
 
     def _self_contact_events(self) -> None:
@@ -246,6 +282,9 @@ class Run:
         node_x0 = self.setup.mesh.nodes[self.setup.bottom, 0]
         self.recorder.write_node_forces(node_x0, self.snapshots)
         ig = self.setup.integrator
+        self.recorder.flush()
+        steps = self.recorder._datasets()["frame_time_step"][:]           # every frame, a resume's too
+        self.recorder.set_attrs(min_time_step=float(np.min(steps)) if steps.size else ig.dt)
         self.recorder.set_attrs(wall_time=self.wall, termination=termination, n_steps=ig.steps,
                                 first_wave_detected=int("before_first_wave" in self.snapshots),
                                 **self.self_contact_attrs())
@@ -264,6 +303,9 @@ def run_loop(run: Run, progress=None) -> str:
     while True:
         while run.next_frame_time() <= ig.time * (1 + 1e-12):   # frame interval < time step:
             run.frame_index += 1                                # a frame every step
+        reason = run.adapt_time_step()      # solver.adaptive_time_step: the step of this frame interval
+        if reason:
+            return reason
         n = ig.advance_to(run.next_frame_time())
         run.wall = _time.perf_counter() - start
         if n < 0:

@@ -162,6 +162,9 @@ def build(config: Config, body: Body | None = None) -> Setup:
                           damping=ld.indentation_damping, damping_until=sched.slide_start,
                           stiffness_damping_time=damping_time)
     integrator.set_self_contact(self_contact)
+    # the springs' frequency bound (1/s^2) of the step with all penalty springs: the re-evaluated step
+    # 2 / sqrt((2 / dt_el(x))^2 + omega2) (Explicit.current_stable_step) equals min(stable, penalty_step) on X
+    integrator.omega2_springs = max(0.0, (2.0 / min(stable, penalty_step)) ** 2 - (2.0 / stable) ** 2)
     integrator.set_prony(prony_parameters(config.material.prony_g, config.material.prony_tau,
                                            config.material.prony_k))   # kernels/viscoelastic.py
     return Setup(config=config, body=body, model=model, integrator=integrator, schedule=sched,
