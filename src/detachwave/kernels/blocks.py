@@ -113,12 +113,30 @@ def inv_cbrt_poly(J):
     return y * (4.0 - J * y * y * y) * (1.0 / 3.0)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def put(out, k, r, lo, hi):
+@intrinsic
+def put(typingctx, out, k, r, lo, hi):
     """``out[i RS + k] = r[i]`` for lo <= i < hi: element k's values ``r`` (a tuple of floats) into
-    the rows of a block buffer (constant bounds: the loop unrolls and stays in SIMD lanes)."""
-    for i in range(lo, hi):
-        out[i * RS + k] = r[i]
+    the rows of a block buffer, as one explicit store per tuple element under its test lo <= i < hi
+    (constants at the call sites: the compiler folds the tests). A loop indexing the tuple compiles,
+    but halved the throughput of the element loops (it stops them from vectorizing)."""
+    sig = types.void(out, k, r, lo, hi)
+
+    def codegen(context, builder, signature, args):
+        aryty, kty, rty, loty, hity = signature.args
+        ary = context.make_array(aryty)(context, builder, args[0])
+        kv = context.cast(builder, args[1], kty, types.intp)
+        lov = context.cast(builder, args[3], loty, types.intp)
+        hiv = context.cast(builder, args[4], hity, types.intp)
+        for i, ty in enumerate(rty.types):
+            iv = context.get_constant(types.intp, i)
+            inside = builder.and_(builder.icmp_signed("<=", lov, iv), builder.icmp_signed("<", iv, hiv))
+            with builder.if_then(inside):
+                val = context.cast(builder, builder.extract_value(args[2], i), ty, aryty.dtype)
+                idx = builder.add(context.get_constant(types.intp, i * RS), kv)
+                builder.store(val, builder.gep(ary.data, [idx]))
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
