@@ -194,25 +194,27 @@ class Run:
 
     MIN_STEP_FRACTION = 0.01    # the adaptive step may not fall below this fraction of the initial one
     # steps at least between two evaluations of the deformed stable step, by dimension: the pass costs
-    # ~0.14 (Q4) and ~0.5 (H8) of one step (docs/numerics.md), so frames of fewer steps than this
+    # ~0.14 (Q4) and ~0.5-0.85 (H8) of one step (docs/numerics.md), so frames of fewer steps than this
     # re-evaluate every few frames and the pass stays at ~2 % of the run
-    ADAPT_MIN_STEPS = {2: 8, 3: 24}
+    ADAPT_MIN_STEPS = {2: 8, 3: 32}
 
     def adapt_time_step(self) -> str | None:
         """solver.adaptive_time_step (not with force_time_step): the step of the next frame interval,
         dt = min(initial step, safety_factor x the deformed mesh's stable step)
         (:meth:`~detachwave.integrate.explicit.Explicit.current_stable_step`, with the penalty and
         self-contact springs); it shrinks while elements are sheared or compressed and comes back
-        when they recover. Evaluated at a frame when :attr:`ADAPT_MIN_STEPS` steps have passed
-        since the last evaluation (at every frame of that many steps or more). Returns the instability message when dt would fall below
+        when they recover. Evaluated every ceil(:attr:`ADAPT_MIN_STEPS` x dt_0 / frame_interval)
+        frames (every frame where a frame holds that many initial steps). Returns the instability message when dt would fall below
         :attr:`MIN_STEP_FRACTION` of the initial step, else None."""
         sv, ig = self.setup.config.solver, self.setup.integrator
         if not sv.adaptive_time_step or sv.force_time_step:
             return None
-        last = getattr(self, "_adapted_at", None)
-        if last is not None and ig.steps - last < self.ADAPT_MIN_STEPS[self.setup.body.dim]:
+        # every `every` frames, `every` fixed from the initial step: a function of the frame index
+        # alone, so that a resumed run evaluates at the same frames as an uninterrupted one
+        k = self.ADAPT_MIN_STEPS[self.setup.body.dim]
+        every = max(1, int(np.ceil(k * self.dt_initial / self.setup.config.output.frame_interval - 1e-9)))
+        if self.frame_index % every:
             return None
-        self._adapted_at = ig.steps
         dt = min(self.dt_initial, sv.safety_factor * ig.current_stable_step())
         if not dt >= self.MIN_STEP_FRACTION * self.dt_initial:       # NaN too
             d = ig._deformed_step
