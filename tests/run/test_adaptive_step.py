@@ -164,3 +164,14 @@ def test_8ms_blowup_is_removed_by_the_adaptive_step(tmp_path):
     assert ds.attrs["min_time_step"] < 0.6 * ds.attrs["time_step"]          # the step did shrink
     assert float(ds.frame_time_step.min()) == ds.attrs["min_time_step"]
     assert float(abs(ds.ETOTAL).max()) < 0.01 * float(abs(ds.ALLWK).max())
+
+
+def test_step_below_the_floor_stops_the_run(tmp_path, monkeypatch):
+    # SMALL's step falls to ~0.92 dt0 during the indentation: a floor at 0.95 dt0 must stop it
+    # with the instability message, keeping the frames recorded before
+    monkeypatch.setattr(Run, "MIN_STEP_FRACTION", 0.95)
+    ig, ds, termination = _run(SMALL, tmp_path, "floor")
+    assert termination.startswith("unstable: the stable step of the deformed mesh fell to")
+    assert ds.sizes["time"] > 1 and float(ds.time[-1]) < ds.attrs["sliding_start_time"] + 3e-4
+    assert ds.attrs["termination"] == termination
+    assert ds.attrs["min_time_step"] >= 0.95 * ds.attrs["time_step"]
