@@ -18,7 +18,9 @@ the initial step (:func:`detachwave.run.setup.stable_steps`, :func:`~detachwave.
     dt(x) = 2 / sqrt((2 / dt_el(x))^2 + omega2_springs)
 
 An inverted or degenerate element (area or volume <= 0) has L_e = 0, so the step is 0. The
-lengths are computed per element in parallel into an array and reduced serially (deterministic).
+lengths are computed per element into an array (in parallel, or by the one-thread loop when numba
+runs one thread: the parallel launch costs more than the pass there) and reduced serially
+(deterministic: the same lengths either way).
 """
 from __future__ import annotations
 
@@ -27,21 +29,77 @@ from numba import njit, prange
 
 CHUNK = 512        # elements per parallel chunk of the H8 pass (its work arrays allocated once per chunk)
 
+
+@njit(cache=True, inline="always")
+def _q4_length(X, u, elements, e, out):
+    """L_e(x) of Q4 element e into out[e] (see :func:`q4_lengths`)."""
+    n0, n1, n2, n3 = elements[e, 0], elements[e, 1], elements[e, 2], elements[e, 3]
+    x0, y0 = X[n0, 0] + u[n0, 0], X[n0, 1] + u[n0, 1]
+    x1, y1 = X[n1, 0] + u[n1, 0], X[n1, 1] + u[n1, 1]
+    x2, y2 = X[n2, 0] + u[n2, 0], X[n2, 1] + u[n2, 1]
+    x3, y3 = X[n3, 0] + u[n3, 0], X[n3, 1] + u[n3, 1]
+    area = 0.5 * ((x2 - x0) * (y3 - y1) - (x3 - x1) * (y2 - y0))    # exact for a bilinear quad
+    d1 = (x2 - x0) ** 2 + (y2 - y0) ** 2
+    d2 = (x3 - x1) ** 2 + (y3 - y1) ** 2
+    diag = np.sqrt(max(d1, d2))
+    out[e] = area / diag if area > 0.0 and diag > 0.0 else 0.0
+
+
 @njit(cache=True, parallel=True)
 def q4_lengths(X, u, elements, out):
     """L_e(x) = area / longest diagonal (m) of Q4 elements at x = X + u into ``out`` (n_el,); 0
-    for a non-positive area."""
+    for a non-positive area. Parallel over elements."""
     for e in prange(elements.shape[0]):
-        n0, n1, n2, n3 = elements[e, 0], elements[e, 1], elements[e, 2], elements[e, 3]
-        x0, y0 = X[n0, 0] + u[n0, 0], X[n0, 1] + u[n0, 1]
-        x1, y1 = X[n1, 0] + u[n1, 0], X[n1, 1] + u[n1, 1]
-        x2, y2 = X[n2, 0] + u[n2, 0], X[n2, 1] + u[n2, 1]
-        x3, y3 = X[n3, 0] + u[n3, 0], X[n3, 1] + u[n3, 1]
-        area = 0.5 * ((x2 - x0) * (y3 - y1) - (x3 - x1) * (y2 - y0))    # exact for a bilinear quad
-        d1 = (x2 - x0) ** 2 + (y2 - y0) ** 2
-        d2 = (x3 - x1) ** 2 + (y3 - y1) ** 2
-        diag = np.sqrt(max(d1, d2))
-        out[e] = area / diag if area > 0.0 and diag > 0.0 else 0.0
+        _q4_length(X, u, elements, e, out)
+
+
+@njit(cache=True)
+def q4_lengths_serial(X, u, elements, out):
+    """:func:`q4_lengths` on one thread (no parallel launch: 3-4x faster at 11k elements there)."""
+    for e in range(elements.shape[0]):
+        _q4_length(X, u, elements, e, out)
+
+
+@njit(cache=True, inline="always")
+def _h8_chunk(X, u, elements, faces, out, lo, hi):
+    """The lengths of elements lo..hi-1 (see :func:`h8_lengths`)."""
+    si = (-1.0, 1.0, 1.0, -1.0)
+    ti = (-1.0, -1.0, 1.0, 1.0)
+    x = np.empty((8, 3))
+    g = np.empty((8, 3))                          # V B_a = int N_a n dA summed over the faces
+    for e in range(lo, hi):
+        for q in range(8):
+            n = elements[e, q]
+            for j in range(3):
+                x[q, j] = X[n, j] + u[n, j]
+                g[q, j] = 0.0
+        for f in range(6):
+            p0, p1, p2, p3 = faces[f, 0], faces[f, 1], faces[f, 2], faces[f, 3]
+            ax = 0.25 * (x[p1, 0] - x[p0, 0] + x[p2, 0] - x[p3, 0])
+            ay = 0.25 * (x[p1, 1] - x[p0, 1] + x[p2, 1] - x[p3, 1])
+            az = 0.25 * (x[p1, 2] - x[p0, 2] + x[p2, 2] - x[p3, 2])
+            cx = 0.25 * (x[p3, 0] - x[p0, 0] + x[p2, 0] - x[p1, 0])
+            cy = 0.25 * (x[p3, 1] - x[p0, 1] + x[p2, 1] - x[p1, 1])
+            cz = 0.25 * (x[p3, 2] - x[p0, 2] + x[p2, 2] - x[p1, 2])
+            bx = 0.25 * (x[p0, 0] - x[p1, 0] + x[p2, 0] - x[p3, 0])
+            by = 0.25 * (x[p0, 1] - x[p1, 1] + x[p2, 1] - x[p3, 1])
+            bz = 0.25 * (x[p0, 2] - x[p1, 2] + x[p2, 2] - x[p3, 2])
+            n0x, n0y, n0z = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx      # a x c
+            n1x, n1y, n1z = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx      # a x b
+            n2x, n2y, n2z = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx      # b x c
+            for k in range(4):
+                q = faces[f, k]
+                s3, t3 = si[k] / 3.0, ti[k] / 3.0
+                g[q, 0] += n0x + n1x * s3 + n2x * t3
+                g[q, 1] += n0y + n1y * s3 + n2y * t3
+                g[q, 2] += n0z + n1z * s3 + n2z * t3
+        vol = 0.0
+        ss = 0.0
+        for q in range(8):
+            vol += x[q, 0] * g[q, 0] + x[q, 1] * g[q, 1] + x[q, 2] * g[q, 2]
+            ss += g[q, 0] * g[q, 0] + g[q, 1] * g[q, 1] + g[q, 2] * g[q, 2]
+        vol /= 3.0
+        out[e] = vol / np.sqrt(2.0 * ss) if vol > 0.0 and ss > 0.0 else 0.0     # B = g / V
 
 
 @njit(cache=True, parallel=True)
@@ -54,46 +112,16 @@ def h8_lengths(X, u, elements, faces, out):
     linear, so int N_i n dA = a x c + (a x b) s_i / 3 + (b x c) t_i / 3 exactly: the same B as
     the 2x2x2 Gauss rule of :func:`detachwave.model3d.h8_geometry` (to round-off), at a fifth of
     the cost. 0 for V <= 0."""
-    si = (-1.0, 1.0, 1.0, -1.0)
-    ti = (-1.0, -1.0, 1.0, 1.0)
     ne = elements.shape[0]
     n_chunks = (ne + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):                       # work arrays once per chunk, not per element
-        x = np.empty((8, 3))
-        g = np.empty((8, 3))                          # V B_a = int N_a n dA summed over the faces
-        for e in range(ch * CHUNK, min(ne, (ch + 1) * CHUNK)):
-            for q in range(8):
-                n = elements[e, q]
-                for j in range(3):
-                    x[q, j] = X[n, j] + u[n, j]
-                    g[q, j] = 0.0
-            for f in range(6):
-                p0, p1, p2, p3 = faces[f, 0], faces[f, 1], faces[f, 2], faces[f, 3]
-                ax = 0.25 * (x[p1, 0] - x[p0, 0] + x[p2, 0] - x[p3, 0])
-                ay = 0.25 * (x[p1, 1] - x[p0, 1] + x[p2, 1] - x[p3, 1])
-                az = 0.25 * (x[p1, 2] - x[p0, 2] + x[p2, 2] - x[p3, 2])
-                cx = 0.25 * (x[p3, 0] - x[p0, 0] + x[p2, 0] - x[p1, 0])
-                cy = 0.25 * (x[p3, 1] - x[p0, 1] + x[p2, 1] - x[p1, 1])
-                cz = 0.25 * (x[p3, 2] - x[p0, 2] + x[p2, 2] - x[p1, 2])
-                bx = 0.25 * (x[p0, 0] - x[p1, 0] + x[p2, 0] - x[p3, 0])
-                by = 0.25 * (x[p0, 1] - x[p1, 1] + x[p2, 1] - x[p3, 1])
-                bz = 0.25 * (x[p0, 2] - x[p1, 2] + x[p2, 2] - x[p3, 2])
-                n0x, n0y, n0z = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx      # a x c
-                n1x, n1y, n1z = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx      # a x b
-                n2x, n2y, n2z = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx      # b x c
-                for k in range(4):
-                    q = faces[f, k]
-                    s3, t3 = si[k] / 3.0, ti[k] / 3.0
-                    g[q, 0] += n0x + n1x * s3 + n2x * t3
-                    g[q, 1] += n0y + n1y * s3 + n2y * t3
-                    g[q, 2] += n0z + n1z * s3 + n2z * t3
-            vol = 0.0
-            ss = 0.0
-            for q in range(8):
-                vol += x[q, 0] * g[q, 0] + x[q, 1] * g[q, 1] + x[q, 2] * g[q, 2]
-                ss += g[q, 0] * g[q, 0] + g[q, 1] * g[q, 1] + g[q, 2] * g[q, 2]
-            vol /= 3.0
-            out[e] = vol / np.sqrt(2.0 * ss) if vol > 0.0 and ss > 0.0 else 0.0     # B = g / V
+        _h8_chunk(X, u, elements, faces, out, ch * CHUNK, min(ne, (ch + 1) * CHUNK))
+
+
+@njit(cache=True)
+def h8_lengths_serial(X, u, elements, faces, out):
+    """:func:`h8_lengths` on one thread."""
+    _h8_chunk(X, u, elements, faces, out, 0, elements.shape[0])
 
 
 @njit(cache=True)
@@ -127,10 +155,12 @@ class DeformedStableStep:
 
     def min_length(self, u: np.ndarray) -> float:
         """min_e L_e(X + u) (m); the per-element lengths stay in :attr:`lengths`."""
+        import numba
+        serial = numba.get_num_threads() == 1
         if self.dim == 2:
-            q4_lengths(self.X, u, self.elements, self.lengths)
+            (q4_lengths_serial if serial else q4_lengths)(self.X, u, self.elements, self.lengths)
         else:
-            h8_lengths(self.X, u, self.elements, self.faces, self.lengths)
+            (h8_lengths_serial if serial else h8_lengths)(self.X, u, self.elements, self.faces, self.lengths)
         return float(self.lengths.min())
 
     def __call__(self, u: np.ndarray) -> float:

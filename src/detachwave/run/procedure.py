@@ -194,7 +194,7 @@ class Run:
 
     MIN_STEP_FRACTION = 0.01    # the adaptive step may not fall below this fraction of the initial one
     # steps at least between two evaluations of the deformed stable step, by dimension: the pass costs
-    # ~0.14 (Q4) and ~0.5-0.85 (H8) of one step (docs/numerics.md), so frames of fewer steps than this
+    # ~0.14-0.27 (Q4) and ~0.4-0.85 (H8) of one step (docs/numerics.md), so frames of fewer steps than this
     # re-evaluate every few frames and the pass stays at ~2 % of the run
     ADAPT_MIN_STEPS = {2: 8, 3: 32}
 
