@@ -18,14 +18,16 @@ from pathlib import Path
 
 
 def configure_threading() -> None:
-    """numba's threading layer ``workqueue`` and OpenMP's passive wait policy, unless the user set
-    NUMBA_THREADING_LAYER / OMP_WAIT_POLICY (also in the environment, for child processes). No effect
-    once numba has launched its threads."""
+    """numba's threading layer: OpenMP (then workqueue, then TBB) with OpenMP's passive wait policy,
+    unless the user set NUMBA_THREADING_LAYER / NUMBA_THREADING_LAYER_PRIORITY / OMP_WAIT_POLICY
+    (also in the environment, for child processes). No effect once numba has launched its threads.
+    OpenMP, not workqueue: workqueue's per-launch cost (two launches a step) made the 2-thread Q4
+    step ~25 % slower (bench_q4 40k, 2 threads: 25 vs 19 M element-cycles/s, load 2)."""
     import numba
 
-    if "NUMBA_THREADING_LAYER" not in os.environ:
-        os.environ["NUMBA_THREADING_LAYER"] = "workqueue"
-        numba.config.THREADING_LAYER = "workqueue"
+    if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
+        os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp workqueue tbb"
+        numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
     os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 
