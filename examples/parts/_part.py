@@ -98,3 +98,15 @@ def size_field(gmsh, expression: str) -> None:
     f = gmsh.model.mesh.field.add("MathEval")
     gmsh.model.mesh.field.setString(f, "F", expression)
     gmsh.model.mesh.field.setAsBackgroundMesh(f)
+
+
+def main(doc: str, build, sizes: dict, quick: dict, run: dict | None, quick_run: dict,
+         three_d: bool = False) -> None:
+    """The command line every part script shares: the sizes (mm) given, or the part's defaults
+    (``quick`` with --quick), the run settings ``quick_run`` with --quick else ``run``."""
+    args = options(doc.splitlines()[0], three_d=three_d, **sizes)
+    chosen = {k: getattr(args, k) if getattr(args, k) is not None else (quick if args.quick else sizes)[k]
+              for k in sizes}
+    extra = {"three_d": args.three_d} if three_d else {}
+    msh, toml = build(Path(args.out), **chosen, run=quick_run if args.quick else run, gui=args.gui, **extra)
+    print(f"wrote {msh} and {toml}")

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _part import finish, generate, options, size_field, start  # noqa: E402
+from _part import finish, generate, main, size_field, start  # noqa: E402
 
 R = 20.0                                        # mm
 SIZES = {"h_contact": 0.1, "h_far": 1.0, "fine_zone": 24.0}      # mm
@@ -47,8 +47,4 @@ def build(out: Path, h_contact: float, h_far: float, fine_zone: float, run: dict
 
 
 if __name__ == "__main__":
-    args = options(__doc__.splitlines()[0], **SIZES)
-    sizes = {k: getattr(args, k) if getattr(args, k) is not None else (QUICK if args.quick else SIZES)[k]
-             for k in SIZES}
-    msh, toml = build(Path(args.out), **sizes, run=QUICK_RUN if args.quick else None, gui=args.gui)
-    print(f"wrote {msh} and {toml}")
+    main(__doc__, build, SIZES, QUICK, None, QUICK_RUN)

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _part import finish, generate, options, size_field, start  # noqa: E402
+from _part import finish, generate, main, size_field, start  # noqa: E402
 
 WIDTH, SLAB, RIDGE_H, RIDGE_W, PITCH, N_RIDGES = 24.0, 5.0, 2.5, 3.0, 7.0, 3      # mm
 DRAFT = math.radians(7.0)
@@ -82,9 +82,4 @@ def build(out: Path, h_contact: float, h_far: float, run: dict | None = None, gu
 
 
 if __name__ == "__main__":
-    args = options(__doc__.splitlines()[0], three_d=True, **SIZES)
-    sizes = {k: getattr(args, k) if getattr(args, k) is not None else (QUICK if args.quick else SIZES)[k]
-             for k in SIZES}
-    msh, toml = build(Path(args.out), **sizes, run=QUICK_RUN if args.quick else RUN, gui=args.gui,
-                      three_d=args.three_d)
-    print(f"wrote {msh} and {toml}")
+    main(__doc__, build, SIZES, QUICK, RUN, QUICK_RUN, three_d=True)

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _part import finish, generate, options, size_field, start  # noqa: E402
+from _part import finish, generate, main, size_field, start  # noqa: E402
 
 TIP_R, LIP_TOP, LIP_W, HINGE_W, HINGE_TOP, HEAD_W, HEAD_TOP = 0.1, 5.5, 1.4, 0.7, 7.0, 5.0, 9.0   # mm
 SIZES = {"h_contact": 0.04, "h_far": 0.25}                                                      # mm
@@ -55,8 +55,4 @@ def build(out: Path, h_contact: float, h_far: float, run: dict | None = None, gu
 
 
 if __name__ == "__main__":
-    args = options(__doc__.splitlines()[0], **SIZES)
-    sizes = {k: getattr(args, k) if getattr(args, k) is not None else (QUICK if args.quick else SIZES)[k]
-             for k in SIZES}
-    msh, toml = build(Path(args.out), **sizes, run=QUICK_RUN if args.quick else RUN, gui=args.gui)
-    print(f"wrote {msh} and {toml}")
+    main(__doc__, build, SIZES, QUICK, RUN, QUICK_RUN)
