@@ -182,19 +182,8 @@ def build_pairs(X, u, nodes, facets, ring_ptr, ring_idx, hs, scpar, x_build):
     box = np.zeros((nfac, 6), np.int64)
     count = np.zeros(total + 1, np.int64)
     for f in range(nfac):
-        for d in range(dim):
-            c = 0.0
-            for a in range(dim):
-                c += _pos(X, u, facets[f, a], d)
-            cen[f, d] = c / dim
-        r2 = 0.0
-        for a in range(dim):
-            q = 0.0
-            for d in range(dim):
-                w = _pos(X, u, facets[f, a], d) - cen[f, d]
-                q += w * w
-            r2 = max(r2, q)
-        reach[f] = np.sqrt(r2) * (1.0 + 2.0 * eps) + margin
+        _facet_reach(X, u, facets, f, cen, reach)
+        reach[f] = reach[f] * (1.0 + 2.0 * eps) + margin
         for d in range(dim):
             box[f, 2 * d] = max(0, int((cen[f, d] - reach[f] - lo[d]) / cell))
             box[f, 2 * d + 1] = min(ncell[d] - 1, int((cen[f, d] + reach[f] - lo[d]) / cell))
