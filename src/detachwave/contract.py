@@ -135,8 +135,15 @@ TIME_SERIES = (
 
 FIELDS = (
     _v("contact", TX, "1", "fraction of the surface in contact with the substrate", dtype="f4",
-       comment="open nodes closer than contact_gap_tolerance to the substrate count as contact"),
-    _v("gap", TX, "m", "height of the elastomer surface above the substrate", dtype="f4"),
+       comment="open nodes closer than contact_gap_tolerance to the substrate count as contact "
+               "(output.contact_gap, an absolute gap: by default the TIR evanescent depth, 1e-7 m)"),
+    _v("gap", TX, "m", "height of the elastomer surface above the substrate", dtype="f4",
+       comment="0 where the surface counts as contact; NaN outside the body"),
+    _v("brightness", TX, "1", "TIR-rendered brightness exp(-h / evanescent_depth) of the surface",
+       dtype="f4",
+       comment="h: the surface's height above the substrate (also below contact_gap_tolerance), d: "
+               "output.evanescent_depth; 1 in contact, 0 outside the body (the frustrated-TIR image of "
+               "the kymograph line)"),
 )
 
 SNAPSHOTS = ("end_of_indentation", "before_first_wave")
@@ -200,7 +207,9 @@ PARAMETERS = (
        comment="-1 with kinematic contact (no penalty springs)"),
     _v("stiffness_damping", (), "s", "Kelvin-Voigt damping coefficient beta"),
     _v("mesh_damping_ratio", (), "1", "damping ratio at the mesh's highest frequency"),
-    _v("contact_gap_tolerance", (), "m", "gap below which open nodes count as contact in the kymograph"),
+    _v("contact_gap_tolerance", (), "m", "gap below which open nodes count as contact in the kymograph",
+       comment="output.contact_gap (or, older configs, output.contact_tolerance x element_size_contact)"),
+    _v("evanescent_depth", (), "m", "evanescent depth d of the TIR-rendered brightness exp(-h / d)"),
     _v("indentation_end_time", (), "s", "end of the indentation"),
     _v("sliding_start_time", (), "s", "start of sliding (end of the hold)"),
     _v("min_jacobian_ratio", (), "1", "smallest element Jacobian ratio of the mesh"),

@@ -20,6 +20,8 @@ else:                                   # Python 3.10: the same parser, as the t
     import tomli as tomllib
 
 COMPRESSIBILITY_KEYS = ("poisson_ratio", "bulk_to_shear_ratio", "d1")
+# keys that are alternatives to each other: one given replaces the others of its group from earlier sources
+ALTERNATIVE_KEYS = {"material": COMPRESSIBILITY_KEYS, "output": ("contact_gap", "contact_tolerance")}
 
 
 def defaults_text() -> str:
@@ -64,7 +66,8 @@ def parse_override(item: str) -> tuple[str, str, Any]:
 def merge(base: Mapping[str, Any], update: Mapping[str, Any], source: str) -> dict[str, Any]:
     """Merge ``update`` into a copy of ``base`` section by section; unknown sections/keys are errors.
 
-    A compressibility key in ``update`` replaces the one in ``base`` (they are alternatives).
+    A compressibility key in ``update`` replaces the one in ``base`` (they are alternatives), and so
+    does output.contact_gap / output.contact_tolerance (:data:`ALTERNATIVE_KEYS`).
     """
     out = copy.deepcopy(dict(base))
     defaults = default_dict()
@@ -77,8 +80,9 @@ def merge(base: Mapping[str, Any], update: Mapping[str, Any], source: str) -> di
         target = out.setdefault(section, {})
         for key, value in values.items():
             _check_known(section, key, source)
-            if section == "material" and key in COMPRESSIBILITY_KEYS:
-                for other in COMPRESSIBILITY_KEYS:
+            group = ALTERNATIVE_KEYS.get(section, ())
+            if key in group:
+                for other in group:
                     if other != key and other in target and other not in values:
                         del target[other]
             target[key] = value

@@ -169,18 +169,51 @@ class Solver(_Section):
     energy_error_limit: float = Field(0.5, gt=0)
 
 
+# the TIR evanescent (intensity) depth d = lambda / (4 pi sqrt(n1^2 sin^2 theta - n2^2)) of the
+# default contact measure: lambda = 500 nm, glass n1 = 1.52, air gap n2 = 1, incidence theta = 45 deg
+# (above the critical angle asin(1 / 1.52) = 41.1 deg): 101 nm, rounded (docs/friction.md)
+TIR_DEPTH = 1.0e-7
+
+
 class Output(_Section):
     frame_interval: float = Field(1e-6, gt=0)
     kymograph_spacing: float = Field(1e-4, gt=0)
-    contact_tolerance: float = Field(0.05, ge=0, lt=1.0, description=(
-        "1, open contact nodes less than this fraction of element_size_contact above the substrate count as "
-        "contact in contact(time, x), contact_length, contact_area and scratch_contact; 0 = the raw node "
-        "status, in 2D and 3D alike (open nodes below the substrate plane do not count either)"))
+    contact_gap: Optional[float] = Field(TIR_DEPTH, ge=0, description=(
+        "m, open contact nodes less than this gap above the substrate count as contact in contact(time, x), "
+        "contact_length, contact_area and scratch_contact (an absolute distance, the same at every mesh); "
+        "default the TIR evanescent depth; 0 = the raw node status. Alternative: contact_tolerance"))
+    contact_tolerance: Optional[float] = Field(None, ge=0, lt=1.0, description=(
+        "1, the older, mesh-relative measure (for old configs): gaps below this fraction of "
+        "element_size_contact count as contact; give it or contact_gap, not both"))
+    evanescent_depth: float = Field(TIR_DEPTH, gt=0, description=(
+        "m, depth d of the TIR-rendered brightness(time, x) = exp(-gap / d)"))
     contact_map_interval: float = Field(2.0e-5, ge=0)
     contact_map_spacing: float = Field(2.0e-4, gt=0)
     fields_interval: float = Field(0.0, ge=0)
     checkpoint_interval: float = Field(300.0, ge=0)
     flush_frames: int = Field(200, ge=1)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_contact_measure(cls, data):
+        """contact_gap and contact_tolerance are alternatives: both given is an error; the older
+        contact_tolerance alone unsets contact_gap (so the dumped config holds the one given)."""
+        if isinstance(data, dict) and data.get("contact_tolerance") is not None:
+            if data.get("contact_gap") is not None:
+                raise ValueError(
+                    f"output.contact_gap = {data['contact_gap']!r} m and output.contact_tolerance = "
+                    f"{data['contact_tolerance']!r} (x element_size_contact) are two definitions of contact; "
+                    "give one: contact_gap (m, absolute, the default) or the older, mesh-relative "
+                    "contact_tolerance (for old configs), not both")
+            data = {**data, "contact_gap": None}
+        return data
+
+    def contact_threshold(self, element_size_contact: float) -> float:
+        """The gap (m) below which an open node counts as contact: contact_gap, or (older configs)
+        contact_tolerance x element_size_contact; 0 = the raw node status."""
+        if self.contact_tolerance is not None:
+            return self.contact_tolerance * element_size_contact
+        return self.contact_gap or 0.0
 
 
 class Config(_Section):

@@ -3,14 +3,16 @@ units; cheap enough to run every frame without slowing the step loop).
 
 The substrate is the plane normal to the last axis (y = 0 in 2D, z = 0 in 3D). A node's contact
 indicator is 1 when its status is stick or slip, or (``tol > 0``) when its height above the
-substrate is below ``tol`` (m, ``output.contact_tolerance`` x the contact element size: element-scale
-micro-gaps of open nodes count as contact), else 0. ``tol = 0`` is the raw status exactly, in 2D
-and 3D alike (before, the 2D sampler also counted open nodes below the plane at tol = 0). The
+substrate is below ``tol`` (m: ``output.contact_gap``, an absolute gap, by default the TIR
+evanescent depth; older configs: ``output.contact_tolerance`` x the contact element size), else 0.
+``tol = 0`` is the raw status exactly, in 2D and 3D alike (before, the 2D sampler also counted open
+nodes below the plane at tol = 0). The kymograph line also gives the TIR-rendered brightness
+exp(-h / depth) of the surface's height h above the substrate (:func:`sample_line`). The
 kymograph line (:func:`sample_line`) is the bottom node line in 2D and the centre line y = 0 of the
 bottom in 3D; the 3D additions are the surface sums (:func:`surface_sums`) and the contact map
 (:func:`contact_map`) of the bottom faces ``faces`` (n_f, 4), whose entries index the bottom node
-list (so that ``status[faces[f, a]]`` is a corner's contact status). The contact map keeps the raw
-status.
+list (so that ``status[faces[f, a]]`` is a corner's contact status). The contact map takes the same
+indicator (``tol``; 0 = the raw status).
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ def _indicator(status, z, tol):
 
 
 @njit(cache=True)
-def sample_line(X, u, status, line, grid, tol, contact_out, gap_out):
+def sample_line(X, u, status, line, grid, tol, contact_out, gap_out, depth=1.0e-7, bright_out=None):
     """Contact fraction and gap along a node line of the bottom surface on the kymograph grid.
 
     Parameters
@@ -36,12 +38,19 @@ def sample_line(X, u, status, line, grid, tol, contact_out, gap_out):
     grid : (n_x,) increasing lab-frame x positions (m)
     tol : float
         Gap (m) below which an open node counts as in contact; 0 = status only.
+    depth : float
+        Evanescent depth (m) of the brightness.
+    bright_out : (n_x,) array or None
+        Filled (when given) with the TIR-rendered brightness exp(-h / depth) (1), h = max(height, 0)
+        of the surface interpolated linearly between the nodes (the true height: a node hovering
+        below ``tol`` is counted as contact and has gap 0 but brightness exp(-h / depth)); 0 outside
+        the body.
 
     Fills ``contact_out`` (n_x,) with the piecewise-linear interpolation of the nodes' contact
     indicator (0 outside the body) and ``gap_out`` (n_x,) with the height above the substrate (m;
-    0 in contact, NaN outside the body). Where the line folds (x not monotone along it) a grid
-    point takes the lowest point above it (the one seen through the substrate); so does the
-    scratch point x = 0.
+    0 at nodes that count as contact, NaN outside the body). Where the line folds (x not monotone
+    along it) a grid point takes the lowest point above it (the one seen through the substrate); so
+    does the scratch point x = 0.
 
     Returns
     -------
@@ -66,6 +75,8 @@ def sample_line(X, u, status, line, grid, tol, contact_out, gap_out):
     # segments cover a grid point where the surface folds)
     for g in range(grid.shape[0]):
         contact_out[g], gap_out[g] = 0.0, np.nan
+        if bright_out is not None:
+            bright_out[g] = 0.0
     low = np.full(grid.shape[0], np.inf)
     scratch, low0 = 0.0, np.inf
     for k in range(nl - 1):
@@ -85,6 +96,8 @@ def sample_line(X, u, status, line, grid, tol, contact_out, gap_out):
                 low[g] = z
                 contact_out[g] = (1.0 - w) * ci + w * cj
                 gap_out[g] = (1.0 - w) * yi + w * yj
+                if bright_out is not None:
+                    bright_out[g] = np.exp(-((1.0 - w) * max(zi, 0.0) + w * max(zj, 0.0)) / depth)
         if min(xi, xj) <= 0.0 <= max(xi, xj):
             w = (0.0 - xi) / (xj - xi)
             z = (1.0 - w) * zi + w * zj
@@ -163,9 +176,10 @@ def _triangle(px, py, pc, xg, yg, out):
 
 
 @njit(cache=True)
-def contact_map(X, u, status, bottom, faces, xg, yg, out):
+def contact_map(X, u, status, bottom, faces, xg, yg, out, tol=0.0):
     """Contact indicator of the bottom surface on the uniform lab grid ``xg`` (n_x,) x ``yg`` (n_y,)
-    (m), linear on the two triangles of each face. Fills ``out`` (n_y, n_x): 0..1, 0 outside."""
+    (m), linear on the two triangles of each face (``tol``: the gap (m) below which an open node
+    counts as contact; 0 = the raw status). Fills ``out`` (n_y, n_x): 0..1, 0 outside."""
     out[:] = 0.0
     px, py, pc = np.empty(3), np.empty(3), np.empty(3)
     for f in range(faces.shape[0]):
@@ -174,5 +188,5 @@ def contact_map(X, u, status, bottom, faces, xg, yg, out):
                 a = faces[f, (0, 1, 2)[r]] if tri == 0 else faces[f, (0, 2, 3)[r]]
                 n = bottom[a]
                 px[r], py[r] = X[n, 0] + u[n, 0], X[n, 1] + u[n, 1]
-                pc[r] = 1.0 if status[a] > 0 else 0.0
+                pc[r] = _indicator(status[a], X[n, 2] + u[n, 2], tol)
             _triangle(px, py, pc, xg, yg, out)

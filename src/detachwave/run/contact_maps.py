@@ -1,5 +1,6 @@
 """3D contact maps for movies: the contact indicator of the contact surface on a uniform lab
-(x, y) grid, sampled every ``output.contact_map_interval`` and appended to result.nc (an addition
+(x, y) grid (the kymograph's contact measure: an open node less than ``output.contact_gap`` above
+the substrate counts as contact), sampled every ``output.contact_map_interval`` and appended to result.nc (an addition
 to the frame sampler, :mod:`detachwave.run.frames`)."""
 from __future__ import annotations
 
@@ -11,10 +12,14 @@ from detachwave.kernels.surface import contact_map
 
 class ContactMapSampler:
     """Contact indicator of the bottom on a uniform lab (x, y) grid of spacing ``spacing`` (m)
-    covering the body's footprint; ``__call__`` returns a (n_y, n_x) float32 map."""
+    covering the body's footprint; ``__call__`` returns a (n_y, n_x) float32 map. ``tol`` (m): the
+    gap below which an open node counts as contact (default the config's
+    :meth:`~detachwave.config.schema.Output.contact_threshold`; 0 = the raw status)."""
 
-    def __init__(self, setup, spacing: float, faces: np.ndarray | None = None):
+    def __init__(self, setup, spacing: float, faces: np.ndarray | None = None, tol: float | None = None):
         self.setup = setup
+        c = setup.config
+        self.tol = c.output.contact_threshold(c.geometry.element_size_contact) if tol is None else float(tol)
         nodes = setup.mesh.nodes[setup.bottom]
         self.faces = setup.body.contact_faces if faces is None else faces
         half = np.abs(nodes[:, :2]).max(axis=0)
@@ -25,7 +30,7 @@ class ContactMapSampler:
 
     def __call__(self) -> np.ndarray:
         s, ig = self.setup, self.setup.integrator
-        contact_map(s.mesh.nodes, ig.u, ig.status, s.bottom, self.faces, self.x, self.y, self.buffer)
+        contact_map(s.mesh.nodes, ig.u, ig.status, s.bottom, self.faces, self.x, self.y, self.buffer, self.tol)
         return self.buffer.astype(np.float32)
 
 

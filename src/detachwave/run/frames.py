@@ -2,16 +2,19 @@
 
 One sampler (:class:`FrameSampler`) reads the body (:class:`~detachwave.mesh.body.Body`): the
 kymograph line (2D: the whole contact surface; 3D: the centre line y = 0) gives ``contact(time,
-x)``, ``gap(time, x)`` and ``contact_length``; in 3D the contact surface's faces add
+x)``, ``gap(time, x)``, ``brightness(time, x)`` and ``contact_length``; in 3D the contact surface's faces add
 ``contact_area``, the scratch band (``|x| <= h0 / 2`` on the reference surface) gives
 ``scratch_contact`` (2D: the contact fraction at x = 0 of the line), and ``tangential_force_y`` and
 ``tracked_uz`` are added. The 3D contact maps for movies are :mod:`detachwave.run.contact_maps`.
 
-``tol`` (m) = ``output.contact_tolerance * geometry.element_size_contact``: open contact nodes
-less than ``tol`` above the substrate count as contact in ``contact(time, x)``,
-``contact_length``, ``contact_area`` and ``scratch_contact``; ``tol = 0`` is the raw node status
-(in both dimensions). ``tracked_status``, the snapshots, the contact maps and the ParaView fields
-keep the raw status.
+``tol`` (m) = ``output.contact_gap`` (an absolute gap, by default the TIR evanescent depth
+1e-7 m, the same at every mesh; older configs: ``output.contact_tolerance *
+geometry.element_size_contact``, :meth:`~detachwave.config.schema.Output.contact_threshold`):
+open contact nodes less than ``tol`` above the substrate count as contact in ``contact(time,
+x)``, ``contact_length``, ``contact_area`` and ``scratch_contact``; ``tol = 0`` is the raw node
+status (in both dimensions). ``tracked_status``, the snapshots, the contact maps and the ParaView
+fields keep the raw status. ``brightness(time, x)`` = exp(-h / ``output.evanescent_depth``) of the
+surface's height h along the line (0 outside the body): the TIR image of the kymograph line.
 """
 from __future__ import annotations
 
@@ -60,7 +63,7 @@ def band_weights(nodes: np.ndarray, surface: np.ndarray, faces: np.ndarray, half
 class FrameSampler:
     """Fills one frame's record from a :class:`~detachwave.run.setup.Setup` (buffers reused).
 
-    ``contact`` and ``gap`` (n_x,) are the frame's kymograph rows; :meth:`line_state` is the raw
+    ``contact``, ``gap`` and ``brightness`` (n_x,) are the frame's kymograph rows; :meth:`line_state` is the raw
     status and height of the kymograph line's nodes (what the "before the first wave" snapshot
     looks at); in 3D ``scratch_weights`` (n_c,) are the scratch band's quadrature weights.
     """
@@ -72,7 +75,10 @@ class FrameSampler:
         self.tracked_k = int(np.flatnonzero(body.contact == body.tracked)[0])
         self.contact = np.zeros(setup.grid.size)
         self.gap = np.zeros(setup.grid.size)
-        self.tol = setup.config.output.contact_tolerance * setup.config.geometry.element_size_contact
+        self.brightness = np.zeros(setup.grid.size)
+        out = setup.config.output
+        self.tol = out.contact_threshold(setup.config.geometry.element_size_contact)
+        self.depth = out.evanescent_depth
         if self.dim == 3:
             x_line = body.mesh.nodes[self.line, 0]
             h0 = float(np.min(np.abs(np.diff(x_line)[np.argsort(np.abs(x_line[:-1]))[:2]])))
@@ -86,7 +92,7 @@ class FrameSampler:
     def _line(self, X, u, status) -> tuple[float, float]:
         """(contact length along the line (m), contact fraction at x = 0 (1; 3D: NaN, from the band))."""
         length, scratch, _, _ = sample_line(X, u, status[self.line_k], self.line, self.setup.grid, self.tol,
-                                            self.contact, self.gap)
+                                            self.contact, self.gap, self.depth, self.brightness)
         return length, scratch if self.dim == 2 else np.nan
 
     def __call__(self) -> dict:

@@ -55,7 +55,8 @@ def provenance(setup: Setup) -> dict:
         element=ELEMENT_NAMES[setup.body.dim],
         time_step=setup.integrator.dt, stable_time_step=setup.stable_step,
         stiffness_damping=setup.stiffness_damping_time, mesh_damping_ratio=c.solver.mesh_damping_ratio,
-        contact_gap_tolerance=c.output.contact_tolerance * c.geometry.element_size_contact,
+        contact_gap_tolerance=c.output.contact_threshold(c.geometry.element_size_contact),
+        evanescent_depth=c.output.evanescent_depth,
         penalty_time_step=setup.penalty_step if np.isfinite(setup.penalty_step) else -1.0,
         n_elements=setup.mesh.n_elements, n_nodes=setup.mesh.n_nodes,
         min_jacobian_ratio=setup.quality["min_jacobian_ratio"], max_aspect_ratio=setup.quality["max_aspect_ratio"],
@@ -135,7 +136,8 @@ class Run:
     def record(self) -> None:
         scalars = self.sample()
         scalars["frame_time_step"] = self.setup.integrator.dt      # the step of the interval just ended
-        self.recorder.append(self.setup.integrator.time, scalars, self.sample.contact, self.sample.gap)
+        self.recorder.append(self.setup.integrator.time, scalars, self.sample.contact, self.sample.gap,
+                             self.sample.brightness)
         self.e_scale = max(self.e_scale, abs(scalars["ALLWK"]), scalars["ALLKE"] + scalars["ALLIE"])
         self._snapshots()
         self.last = scalars

@@ -45,7 +45,7 @@ class Recorder:
         self.flush_frames = int(flush_frames)
         self.dim = dim
         self.scalars = [v.name for v in C.TIME_SERIES if v.when == "always" or (dim == 3 and v.when == "3d")]
-        self.rows: list[tuple[float, dict, np.ndarray, np.ndarray]] = []
+        self.rows: list[tuple[float, dict, np.ndarray, np.ndarray, np.ndarray]] = []
         if resume_frames is None:
             self.n_written = 0
             self._create(attrs)
@@ -70,8 +70,11 @@ class Recorder:
         f.attrs.update(C.global_attrs(attrs, self.dim))
         f.flush()
 
-    def append(self, t: float, scalars: dict, contact: np.ndarray, gap: np.ndarray) -> None:
-        self.rows.append((t, scalars, contact.astype(np.float32), gap.astype(np.float32)))
+    def append(self, t: float, scalars: dict, contact: np.ndarray, gap: np.ndarray,
+               brightness: np.ndarray | None = None) -> None:
+        """One frame; ``brightness`` None writes NaN (a caller that does not sample it)."""
+        bright = np.full(gap.shape, np.nan, np.float32) if brightness is None else brightness.astype(np.float32)
+        self.rows.append((t, scalars, contact.astype(np.float32), gap.astype(np.float32), bright))
         if len(self.rows) >= self.flush_frames:
             self.flush()
 
@@ -84,7 +87,8 @@ class Recorder:
         unlimited-dimension bookkeeping scans the file on every resize)."""
         if getattr(self, "_h5", None) is None:
             g = self.file._h5group
-            self._h5 = {name: g[name] for name in ("time", *self.scalars, *FIELDS)}
+            # a file of an older version (resumed) may lack a field added since (brightness)
+            self._h5 = {name: g[name] for name in ("time", *self.scalars, *FIELDS) if name in g}
         return self._h5
 
     def flush(self) -> None:
@@ -98,6 +102,8 @@ class Recorder:
             ds[name][n0:n0 + n] = [r[1][name] for r in self.rows]
         ds["contact"][n0:n0 + n, :] = np.stack([r[2] for r in self.rows])
         ds["gap"][n0:n0 + n, :] = np.stack([r[3] for r in self.rows])
+        if "brightness" in ds:
+            ds["brightness"][n0:n0 + n, :] = np.stack([r[4] for r in self.rows])
         self.n_written += n
         self.rows.clear()
         self.file.flush()
