@@ -192,7 +192,7 @@ def test_short_run_samples_the_whole_arc(tmp_path):
     """A coarse full half-disk through the run loop: the kymograph grid spans -R .. R, and at the
     start the sampled gap is, over the whole arc (steep ends included), the linear interpolation
     in x of the arc nodes' heights (numpy's interp as the reference; float32 storage; nodes within
-    output.contact_tolerance count as in contact, at height 0); it completes, in contact at the
+    output.contact_gap count as in contact, at height 0); it completes, in contact at the
     centre, energy balanced."""
     cfg = detachwave.load_config(overrides=[
         "geometry.element_size_contact=5e-4", "geometry.element_size_far=2e-3", "geometry.fine_zone_width=0.006",
@@ -204,7 +204,7 @@ def test_short_run_samples_the_whole_arc(tmp_path):
     assert x.min() == pytest.approx(-R) and x.max() == pytest.approx(R)
     mesh = half_disk(R, 5e-4, 2e-3, 0.006, cfg.geometry.grading)
     arc = mesh.nodes[mesh.boundary("bottom")]
-    tol = cfg.output.contact_tolerance * 5e-4                # nodes this close count as contact: gap 0
+    tol = cfg.output.contact_threshold(5e-4)                 # nodes this close count as contact: gap 0
     expected = np.interp(x, arc[:, 0], np.where(arc[:, 1] < tol, 0.0, arc[:, 1]))
     gap0 = ds.gap.isel(time=0).values
     assert np.allclose(gap0, expected, rtol=1e-6, atol=1e-9)

@@ -147,3 +147,73 @@ def test_an_old_config_with_contact_tolerance_still_loads(tmp_path):
     # an override of the gap on top of the old file replaces its tolerance
     config = dw.load_config(path, overrides=["output.contact_gap=3e-7"])
     assert config.output.contact_tolerance is None and config.output.contact_threshold(1e-4) == 3e-7
+
+
+def hertz_gap(x, b, R):
+    """Hertz (2D, rigid flat) separation outside the contact |x| > b (m)."""
+    r = x / b
+    return b * b / (2 * R) * (r * np.sqrt(r * r - 1) - np.log(r + np.sqrt(r * r - 1)))
+
+
+def test_hertz_half_width_from_the_contact_measure():
+    """The demo's full half-disk at its defaults (h = 0.1 mm, indentation 1 mm), frictionless, at
+    the end of the hold: the contact measure's half-width, contact_length / 2, within 2 % of Hertz.
+
+    Truths: Hertz's b = sqrt(4 P' R / (pi E*)) from the measured load P', and the half-width the
+    absolute gap sees, b_d > b where the Hertz separation b^2/(2R) (r sqrt(r^2 - 1) - acosh r)
+    equals contact_gap (+0.2 % here). Error budget: the node-wise measure is exact to within h/2
+    at each edge (the segment across the edge counts half), 1.1 % of b = 4.5 mm, and linear
+    (half-space) Hertz is itself off by ~1-2 % at this b/R = 0.23 (its b fitted to the gap of the
+    first open node: -1.8 %). Measured: -1.7 % against b_d, -1.5 % against b (at h = 0.05 mm
+    -1.2 % and -0.9 %: it converges). The older measure (gaps below 0.05 h) would add ~3 %.
+    ~10 s."""
+    from scipy.optimize import brentq
+    from detachwave.kernels import step as K
+    config = dw.load_config(overrides=["loading.sliding_velocity=0", "contact.static_friction=0",
+                                       "contact.kinetic_friction=0", "output.frame_interval=1e-5"])
+    assert config.output.contact_gap == TIR_DEPTH and config.geometry.element_size_contact == 1e-4
+    setup = build(config)
+    ig = setup.integrator
+    ig.advance_to(setup.schedule.end - 2e-4)
+    fn = []
+    for _ in range(10):
+        ig.advance_to(ig.time + 2e-5)
+        fn.append(ig.acc[K.A_FN])
+    R, P = config.geometry.radius, float(np.mean(fn))
+    b = np.sqrt(4 * P * R / (np.pi * setup.model.material.plane_strain_modulus))
+    b_d = brentq(lambda x: hertz_gap(x, b, R) - config.output.contact_gap, b * (1 + 1e-12), 2 * b)
+    assert 1.0 < b_d / b < 1.01
+    half = 0.5 * FrameSampler(setup)()["contact_length"]
+    assert half == pytest.approx(b_d, rel=0.02)
+    assert half == pytest.approx(b, rel=0.02)
+
+
+def test_result_nc_has_brightness_beside_the_kymograph(tmp_path):
+    """A short coarse run of the full half-disk through the run loop: result.nc holds
+    brightness(time, x) with the contract's CF attributes, = exp(-gap / d) (float32 round-off)
+    where the surface is open above the gap (both nodes of the segment: there the gap is the
+    height), near 1 where it is in contact, 0 outside the body; the contact measure is recorded as
+    contact_gap_tolerance = contact_gap (m). The depth is set to 0.2 mm here (not the TIR 0.1 um)
+    so that the coarse run's open gaps (> 10 um) are lit."""
+    from detachwave import contract as C
+    DEPTH = 2e-4
+    cfg = dw.load_config(overrides=[
+        "geometry.element_size_contact=5e-4", "geometry.element_size_far=2e-3", "geometry.fine_zone_width=0.006",
+        "loading.indentation_time=4e-4", "loading.hold_time=2e-4", "loading.sliding_time=1e-4",
+        "loading.indentation_depth=5e-4", "output.frame_interval=2e-5", "output.kymograph_spacing=2e-4",
+        f"output.evanescent_depth={DEPTH}"])
+    ds = dw.simulate(cfg, tmp_path / "r", progress=False, analyze=False)
+    assert ds.attrs["termination"] == "completed"
+    assert ds.brightness.dims == ("time", "x") and ds.brightness.dtype == np.float32
+    for key, value in C.VARIABLES["brightness"].attrs(2).items():
+        assert ds.brightness.attrs[key] == value
+    assert ds.brightness.attrs["units"] == "1"
+    assert float(ds.contact_gap_tolerance) == D and float(ds.evanescent_depth) == DEPTH
+    gap, bright, contact = (ds[v].values.astype(float) for v in ("gap", "brightness", "contact"))
+    open_ = np.isfinite(gap) & (gap > D) & (contact == 0.0)     # both ends of the segment open: gap = height
+    assert open_.sum() > 100 and np.sum(bright[open_] > 0.1) > 20
+    assert np.allclose(bright[open_], np.exp(-gap[open_] / DEPTH), rtol=1e-5, atol=1e-30)
+    assert np.all(bright[np.isnan(gap)] == 0.0)
+    touching = (contact == 1.0) & (gap == 0.0)
+    assert touching.sum() > 10 and np.all(bright[touching] > np.exp(-D / DEPTH))
+    assert np.all((bright >= 0) & (bright <= 1))
