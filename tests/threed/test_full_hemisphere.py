@@ -103,7 +103,7 @@ def test_short_run_on_the_full_hemisphere(tmp_path):
     """A coarse full hemisphere through the run loop: the centre-line kymograph spans the whole
     great circle (-R .. R) and samples the surface there: at the start the gap is the linear
     interpolation in x of the centre-line nodes' heights (numpy's interp as the reference; nodes
-    within output.contact_tolerance count as in contact, at height 0); it
+    within output.contact_gap count as in contact, at height 0); it
     completes, in contact at the centre, with a positive normal force and energy balance."""
     cfg = dw.load_config(overrides=[
         "geometry.kind='hemisphere'", "geometry.element_size_contact=1e-3", "geometry.element_size_far=2e-3",
@@ -116,7 +116,7 @@ def test_short_run_on_the_full_hemisphere(tmp_path):
     assert x.min() == pytest.approx(-R) and x.max() == pytest.approx(R)
     mesh = hemisphere(R, 1e-3, 2e-3, 0.006, cfg.geometry.grading)
     line = mesh.nodes[mesh.boundary("centre_line")]
-    tol = cfg.output.contact_tolerance * 1e-3                # nodes this close count as contact: gap 0
+    tol = cfg.output.contact_threshold(1e-3)                 # nodes this close count as contact: gap 0
     expected = np.interp(x, line[:, 0], np.where(line[:, 2] < tol, 0.0, line[:, 2]))
     gap0 = ds.gap.isel(time=0).values
     assert np.allclose(gap0, expected, rtol=1e-6, atol=1e-9)
