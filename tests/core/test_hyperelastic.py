@@ -186,7 +186,7 @@ def _q4_stress(F2, mat_tuple):
     X = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     u = X @ (F2 - np.eye(2)).T
     r = q4.q4_element(tuple(u.ravel()), (0.0,) * 8, -0.5, 0.5, -0.5, -0.5, 0.0, 0.0, 1.0, 0.0, 1.0,
-                      mat_tuple, (0.0,) * 6, True)
+                      mat_tuple, (0.0,) * 6, True, 0)
     f0x, f0y, f1x, f1y = r[:4]
     return np.array([[f1x - f0x, -(f0x + f1x)], [f1y - f0y, -(f0y + f1y)]])
 
@@ -199,21 +199,21 @@ def _h8_stress(F, mat_tuple):
     B = np.stack([h8.XI / 4, h8.ETA / 4, h8.ZETA / 4])            # (J, A): exact for the cube
     u = X @ (F - np.eye(3)).T
     r = h8.h8_element(tuple(u.ravel()), (0.0,) * 24, tuple(B.ravel()), (0.0,) * 12, 1.0, 0.0, 1.0,
-                      mat_tuple, (0.0,) * 21, True)
+                      mat_tuple, (0.0,) * 21, True, 0)
     f = np.array(r[:24]).reshape(8, 3)
     return f.T @ X
 
 
 @pytest.mark.parametrize("law", ["neo_hookean", "mooney_rivlin", "yeoh"])
 def test_compiled_limit_equals_the_element_kernels_neo_hookean_stress(law):
-    # the stress the Q4/H8 kernels compute today (inline Neo-Hookean, mat = (mu, K, rho, cd, b1,
-    # b2, beta)) against this module's law with C01 = 0 / C20 = C30 = 0: round-off (the
+    # the stress the Q4/H8 kernels compute for law 0 (inline Neo-Hookean, mat = (mu, K, rho, cd, b1,
+    # b2, beta, C10, C01, C20, C30)) against this module's law with C01 = 0 / C20 = C30 = 0: round-off (the
     # kernel's P is recovered from nodal forces by sums of two or eight terms)
     nh = NeoHookean.from_inputs(1.1e6, RHO, bulk_to_shear_ratio=20.0)
     c10, d1 = neo_hookean_coefficients(nh)
     m = {"neo_hookean": nh, "mooney_rivlin": MooneyRivlin(c10, 0.0, d1, RHO),
          "yeoh": Yeoh(c10, 0.0, 0.0, d1, RHO)}[law]
-    mat_tuple = (nh.shear_modulus, nh.bulk_modulus, RHO, 0.0, 0.0, 0.0, 0.0)
+    mat_tuple = (nh.shear_modulus, nh.bulk_modulus, RHO, 0.0, 0.0, 0.0, 0.0, c10, 0.0, 0.0, 0.0)
     rng = np.random.default_rng(23)
     worst = 0.0
     for _ in range(10):

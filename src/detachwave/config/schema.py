@@ -81,6 +81,13 @@ class Geometry(_Section):
 
 
 class Material(_Section):
+    # the rubber (material/hyperelastic.py, docs/materials.md): neo_hookean from youngs_modulus (all C's 0,
+    # the default) or, with any C given, every law from its Abaqus coefficients (Pa), youngs_modulus unused
+    law: Literal["neo_hookean", "mooney_rivlin", "yeoh"] = "neo_hookean"
+    c10: float = 0.0
+    c01: float = 0.0
+    c20: float = 0.0
+    c30: float = 0.0
     youngs_modulus: float = Field(1.1e6, gt=0)
     poisson_ratio: Optional[float] = Field(None, gt=-1.0, lt=0.5)
     bulk_to_shear_ratio: Optional[float] = Field(None, gt=0)
@@ -109,6 +116,10 @@ class Material(_Section):
         given = [k for k in ("poisson_ratio", "bulk_to_shear_ratio", "d1") if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError(f"give exactly one of poisson_ratio, bulk_to_shear_ratio, d1 (got {given or 'none'})")
+        from detachwave.material.hyperelastic import check_config, coefficient_form
+        if coefficient_form(self):           # the law from its C's (D1 > 0, mu0 > 0, Drucker stability)
+            check_config(self)
+            return self
         if self.d1 is not None and 2.0 / self.d1 <= self.youngs_modulus / 9.0:
             raise ValueError(f"d1 = {self.d1} 1/Pa gives K = 2/d1 <= E/9, which has no positive shear modulus")
         return self

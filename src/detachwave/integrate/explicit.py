@@ -22,6 +22,7 @@ from detachwave.kernels import h8, q4, step
 from detachwave.kernels import viscoelastic as VE
 from detachwave.kernels.elements import vis_state
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
+from detachwave.material.hyperelastic import kernel_law
 from detachwave.kernels.surface import energy_sums
 
 
@@ -93,6 +94,9 @@ def solver_parameters(model, contact: ContactSpec, bulk_viscosity, damping: floa
     par[step.P_STIFFNESS_DAMPING_TIME] = stiffness_damping_time
     par[step.P_LAW], par[step.P_DC] = FR.LAWS[c.friction_law], c.slip_weakening_distance
     par[step.P_PC_LENGTH], par[step.P_PC_VREF] = c.normal_stress_regularization, c.normal_stress_reference_velocity
+    law, cm = kernel_law(mat)                       # the rubber (Neo-Hookean, Mooney-Rivlin, Yeoh) and its C's
+    par[step.P_MAT_LAW] = law
+    par[step.P_C10], par[step.P_C01], par[step.P_C20], par[step.P_C30] = cm[:4]
     return par
 
 
@@ -186,8 +190,10 @@ class Explicit:
     def set_prony(self, ppar: np.ndarray) -> None:
         """The Prony series of the material (:mod:`detachwave.kernels.viscoelastic`): ``ppar`` (3, nt)
         rows g_i (1), k_i (1), tau_i (s); nt = 0 (the default) is the elastic material. Resets the
-        state (call it before stepping)."""
+        state (call it before stepping). On the Neo-Hookean law only (ValueError for the others)."""
         self.ppar = np.ascontiguousarray(ppar, dtype=float).reshape(3, -1)
+        if self.ppar.shape[1] > 0 and int(self.par[step.P_MAT_LAW]) != 0:
+            raise ValueError("the Prony series runs on the Neo-Hookean law only")
         self._prony_nc = VE.n_components(self.dim, self.ppar)
         self.prony = VE.state(self.model.mesh.n_elements, self._prony_nc, self.ppar.shape[1])
 

@@ -5,7 +5,8 @@ r"""The element passes: one contract for the Q4 (:mod:`detachwave.kernels.q4`) a
 Contract. Both passes take the same arguments::
 
     element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt,
-                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr) -> (work, inverted)
+                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr,
+                   law=NEO_HOOKEAN, cm=None) -> (work, inverted)
     element_forces_scatter(..., f_int, vis, ...) -> (work, inverted)
 
 ``u``, ``v`` (n_nodes, dim) u_n (m) and v_{n-1/2} (m/s): dim = 2 runs the Q4 element, 3 the H8.
@@ -16,7 +17,11 @@ the kept viscous stress (:func:`vis_state`), replaced by this step's. ``J_el`` (
 when ``with_energy``, ``e_strain``/``e_hg`` (J/m in 2D, J in 3D) and ``e_vd`` (viscous power at
 v_{n-1/2} x dt). ``st``/``ppar`` (3, nt)/``dt_pr`` the Prony state, terms and the step since the
 last call (s); nt = 0 runs the elastic element (the Prony code is not entered: its bits are those of
-the element alone). Returns the power of this and the previous step's viscous forces on v_{n-1/2}
+the element alone). ``law`` the elastic law (:data:`detachwave.kernels.hyperelastic.NEO_HOOKEAN`
+(the default), ``MOONEY_RIVLIN``, ``YEOH``) and ``cm`` its coefficients (C10, C01, C20, C30) (Pa;
+a tuple or an array; None: Neo-Hookean's, C10 = mu / 2), with mu, K its small-strain moduli
+(mu0 = 2 (C10 + C01), K0 = 2 / D1), which the damping terms and cd use; the Prony series runs on
+the Neo-Hookean law only (with terms, ``law`` is not read). Returns the power of this and the previous step's viscous forces on v_{n-1/2}
 (W/m or W; summed per block, then over blocks in ascending order) and the number of elements with
 det F <= 0 or NaN (inversion is counted here, the same way for both families).
 
@@ -40,6 +45,12 @@ values, the same order for both families (nf = nodes x dim)::
 Dimension dispatch: a branch on ``u.shape[1]`` at block level (not in the element loops); both
 families' arrays have the same numba types, so one compiled pass serves both (its first compile
 builds both element kernels, then the cache holds them).
+
+Law dispatch: a branch on ``law`` at block level too (:func:`_compute`), each branch running the
+one element loop (:func:`_compute_law`, inlined) with the literal law number, so that each law gets
+its own SIMD loop (a runtime law inside the loop is not reliably unswitched by the compiler,
+:mod:`detachwave.kernels.hyperelastic`); the exact redo of the rare elements takes the law at run
+time (scalar code).
 """
 from __future__ import annotations
 
@@ -48,6 +59,7 @@ from numba import njit, prange
 
 from detachwave.kernels import h8, q4
 from detachwave.kernels import viscoelastic as ve
+from detachwave.kernels.hyperelastic import MOONEY_RIVLIN, NEO_HOOKEAN, YEOH
 from detachwave.kernels.blocks import (CBRT_RANGE, NB, RS, VIS_DTYPE, from_blocks, gather_nodes, n_blocks, prefetch,
                                        put, to_blocks)
 
@@ -91,15 +103,28 @@ def _scratch(dim, prony):
     return np.empty(h8.N_NOD * RS), np.empty((h8.N_OUT_PR if prony else h8.N_OUT) * RS), np.zeros(h8.NC_PR * RS)
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _compute(dim, n, nod, geo, mat, vis, out):
-    """The elastic element arithmetic of a block (SIMD lanes): all the element's values into ``out``."""
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _compute_law(dim, law, n, nod, geo, mat, vis, out):
+    """The elastic element loop of a block (SIMD lanes) for a literal ``law``: all the element's
+    values into ``out``."""
     if dim == 2:
         for k in range(n):
-            put(out, k, q4._element(k, nod, geo, mat, vis, False), 0, q4.N_OUT)
+            put(out, k, q4._element(k, nod, geo, mat, vis, False, law), 0, q4.N_OUT)
     else:
         for k in range(n):
-            put(out, k, h8._element(k, nod, geo, mat, vis, False), 0, h8.N_OUT)
+            put(out, k, h8._element(k, nod, geo, mat, vis, False, law), 0, h8.N_OUT)
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _compute(dim, law, n, nod, geo, mat, vis, out):
+    """The elastic element arithmetic of a block: :func:`_compute_law` with the law as a literal
+    (one SIMD loop per law)."""
+    if law == MOONEY_RIVLIN:
+        _compute_law(dim, MOONEY_RIVLIN, n, nod, geo, mat, vis, out)
+    elif law == YEOH:
+        _compute_law(dim, YEOH, n, nod, geo, mat, vis, out)
+    else:
+        _compute_law(dim, NEO_HOOKEAN, n, nod, geo, mat, vis, out)
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -121,8 +146,8 @@ def _put_redone(out, k, r, nf, hi):
     put(out, k, r, nf + 1, hi)
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
-def _redo_exact(dim, prony, n, nod, geo, mat, vis, out, pa, cf):
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf):
     """The elements of a block with |det F - 1| >= CBRT_RANGE (or NaN) again, with the exact cube
     root (kept out of the SIMD loops: a separate function, or the compiler would compute it under a
     mask for every element). Without Prony terms the booked work and the viscous stress of the SIMD
@@ -137,16 +162,25 @@ def _redo_exact(dim, prony, n, nod, geo, mat, vis, out, pa, cf):
         if dim == 2 and prony:
             _put_redone(out, k, q4._element_prony(k, nod, geo, mat, vis, True, pa, cf), nf, q4.N_OUT_PR)
         elif dim == 2:
-            _put_redone(out, k, q4._element(k, nod, geo, mat, vis, True), nf, nf + 4)
+            _put_redone(out, k, q4._element(k, nod, geo, mat, vis, True, law), nf, nf + 4)
         elif prony:
             _put_redone(out, k, h8._element_prony(k, nod, geo, mat, vis, True, pa, cf), nf, h8.N_OUT_PR)
         else:
-            _put_redone(out, k, h8._element(k, nod, geo, mat, vis, True), nf, nf + 4)
+            _put_redone(out, k, h8._element(k, nod, geo, mat, vis, True, law), nf, nf + 4)
         if not J > 0.0:
             inverted += 1
             for i in range(nf + 4, nf + 5 + n_vis):      # the booked work and the viscous stress
                 out[i * RS + k] = 0.0
     return inverted
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _redo_exact(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf):
+    """:func:`_redo_exact_law` with the Neo-Hookean law as a literal (the element code, and so its
+    rounding, that of the Neo-Hookean element alone), the other laws at run time (scalar code)."""
+    if law == NEO_HOOKEAN or prony:
+        return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
+    return _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf)
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -176,14 +210,15 @@ def _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg,
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
+def element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
                   nod, out, st, ppar, coef, sums, pa):
     """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into the rows
     0 .. nf-1 of ``out`` and the per-element results out (:func:`_results`); with Prony terms
     (``ppar.shape[1] > 0``; ``coef``/``sums`` this step's factors,
     :func:`detachwave.kernels.viscoelastic.coefficients`) the state ``st`` is updated to this step
     and, at energy steps, its energy shift. ``nod``, ``out``, ``pa`` are scratch (:func:`_scratch`);
-    ``mat`` = (mu, K, rho, cd, b1, b2, stiffness_damping_time). Returns (elements in the block, elements
+    ``mat`` = (mu, K, rho, cd, b1, b2, stiffness_damping_time, C10, C01, C20, C30), ``law`` the
+    elastic law (read without Prony terms only). Returns (elements in the block, elements
     with det F <= 0 or NaN, the block's booked work)."""
     dim = u.shape[1]
     n_geo, n_vis, nd = (q4.N_GEO, q4.N_VIS, q4.ND_PR) if dim == 2 else (h8.N_GEO, h8.N_VIS, h8.ND_PR)
@@ -200,7 +235,7 @@ def element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_str
         gather_nodes(e0, n, u, v, conn, nod, geo_next, 8, 3, h8.PF_GEO)
     nc = nr = 0
     if nt == 0:
-        _compute(dim, n, nod, geo_c, mat, vis_c, out)
+        _compute(dim, law, n, nod, geo_c, mat, vis_c, out)
         cf = (0.0, 0.0)
         st_c = st
     else:
@@ -217,7 +252,7 @@ def element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_str
             bad += 1
     inverted = 0
     if bad > 0:
-        inverted = _redo_exact(dim, nt > 0, n, nod, geo_c, mat, vis_c, out, pa, cf)
+        inverted = _redo_exact(dim, nt > 0, law, n, nod, geo_c, mat, vis_c, out, pa, cf)
     work = _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg, e_vd)
     if nt > 0:
         ve.update_state(n, st_c, nc, nd, coef, out, nf + 5 + n_vis)
@@ -260,15 +295,25 @@ def _scatter(c, n, conn, out, f_int, vis, n_vis, pf, npe, dim):
                 f_int[a, i] += out[(dim * A + i) * RS + k]
 
 
+@njit(cache=True)
+def _material(mu, K, rho, cd, b1, b2, stiffness_damping_time, cm):
+    """The ``mat`` tuple of the element kernels: (mu, K, rho, cd, b1, b2, td, C10, C01, C20, C30);
+    ``cm`` None gives Neo-Hookean's C10 = mu / 2."""
+    if cm is None:
+        return (mu, K, rho, cd, b1, b2, stiffness_damping_time, 0.5 * mu, 0.0, 0.0, 0.0)
+    return (mu, K, rho, cd, b1, b2, stiffness_damping_time, np.float64(cm[0]), np.float64(cm[1]),
+            np.float64(cm[2]), np.float64(cm[3]))
+
+
 @njit(cache=True, parallel=True)
 def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt,
-                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr):
+                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, law=NEO_HOOKEAN, cm=None):
     """Parallel element pass (runs of blocks, one scratch per run): ``fe`` (n_el, nodes x dim) and
     the per-element results; returns (booked work, inverted elements). See the module docstring."""
     dim = u.shape[1]
     ne = conn.shape[0]
     nb = n_blocks(ne)
-    mat = (mu, K, rho, cd, b1, b2, stiffness_damping_time)
+    mat = _material(mu, K, rho, cd, b1, b2, stiffness_damping_time, cm)
     coef, sums = ve.coefficients(ppar, dt_pr)
     runs = min(nb, RUNS)
     work_c = np.zeros(nb)
@@ -276,8 +321,8 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_ti
     for r in prange(runs):
         nod, out, pa = _scratch(dim, ppar.shape[1] > 0)
         for c in range(r * nb // runs, (r + 1) * nb // runs):
-            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg,
-                                       e_vd, nod, out, st, ppar, coef, sums, pa)
+            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain,
+                                       e_hg, e_vd, nod, out, st, ppar, coef, sums, pa)
             bad_r[r] += bad
             work_c[c] = wb
             if dim == 2:
@@ -292,21 +337,21 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_ti
 
 @njit(cache=True)
 def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt, with_energy,
-                           f_int, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr):
+                           f_int, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, law=NEO_HOOKEAN, cm=None):
     """Serial twin of :func:`element_forces` + :func:`gather`: each block's forces are added into
     ``f_int`` (n_nodes, dim), zeroed first (bit-identical to the gather); returns what
     :func:`element_forces` returns."""
     dim = u.shape[1]
     f_int[:] = 0.0
     ne = conn.shape[0]
-    mat = (mu, K, rho, cd, b1, b2, stiffness_damping_time)
+    mat = _material(mu, K, rho, cd, b1, b2, stiffness_damping_time, cm)
     coef, sums = ve.coefficients(ppar, dt_pr)
     nod, out, pa = _scratch(dim, ppar.shape[1] > 0)
     work = 0.0
     inverted = 0
     for c in range(n_blocks(ne)):
-        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
-                                   nod, out, st, ppar, coef, sums, pa)
+        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain, e_hg,
+                                   e_vd, nod, out, st, ppar, coef, sums, pa)
         inverted += bad
         work += wb
         if dim == 2:

@@ -1,5 +1,6 @@
 r"""Compiled 3D H8 kernels: one-point integration with the Flanagan-Belytschko uniform gradient,
-total Lagrangian, compressible Neo-Hookean, stiffness hourglass control, bulk viscosity.
+total Lagrangian, compressible Neo-Hookean, Mooney-Rivlin or Yeoh rubber (Abaqus form,
+:mod:`detachwave.kernels.hyperelastic`), stiffness hourglass control, bulk viscosity.
 
 Local node numbering (counter-clockwise on the bottom face, then the top face)::
 
@@ -32,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from detachwave.kernels import hyperelastic as hk
 from detachwave.kernels import viscoelastic as ve
 from detachwave.kernels.blocks import NB, RS, inv_cbrt, inv_cbrt_poly, to_blocks
 
@@ -122,7 +124,7 @@ def _gradients(x, b):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
+def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact, law):
     """Stress and hourglass resultants of one element from :func:`_gradients` of u (``gu``: H and
     the sums HG u) and of v (``gv``: L and HG v); arguments as in :func:`h8_element`.
 
@@ -133,7 +135,7 @@ def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
     H11, H12, H13, H21, H22, H23, H31, H32, H33, a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z, a3x, a3y, a3z = gu
     L11, L12, L13, L21, L22, L23, L31, L32, L33, g0x, g0y, g0z, g1x, g1y, g1z, g2x, g2y, g2z, g3x, g3y, g3z = gv
     h0x, h0y, h0z, h1x, h1y, h1z, h2x, h2y, h2z, h3x, h3y, h3z = hx
-    mu, K, rho, cd, b1, b2, td = mat
+    mu, K, rho, cd, b1, b2, td = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6]
     (p11, p12, p13, p21, p22, p23, p31, p32, p33,
      r0x, r0y, r0z, r1x, r1y, r1z, r2x, r2y, r2z, r3x, r3y, r3z) = prev
     # F = I + H, its cofactor C = J F^-T (row-major), J = det F
@@ -231,13 +233,18 @@ def _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact):
     work += ((V11 + p11) * L11 + (V12 + p12) * L12 + (V13 + p13) * L13
              + (V21 + p21) * L21 + (V22 + p22) * L22 + (V23 + p23) * L23
              + (V31 + p31) * L31 + (V32 + p32) * L32 + (V33 + p33) * L33)
-    # elastic Kirchhoff stress tau = mu dev(J^-2/3 b) + K J (J - 1) I, V0 P_e = V0 tau C / J
+    # elastic Kirchhoff stress tau (Neo-Hookean: mu dev(J^-2/3 b) + K J (J - 1) I), V0 P_e = V0 tau C / J
     w = V0 * iJ
-    mj = mu * jm23
-    pe = K * J * (J - 1.0)
-    t11, t22, t33 = mj * (b11 - trb3) + pe, mj * (b22 - trb3) + pe, mj * (b33 - trb3) + pe
-    t12, t13, t23 = mj * b12, mj * b13, mj * b23
-    psi = V0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    if law == hk.NEO_HOOKEAN:               # the inline Neo-Hookean stress (its bits)
+        mj = mu * jm23
+        pe = K * J * (J - 1.0)
+        t11, t22, t33 = mj * (b11 - trb3) + pe, mj * (b22 - trb3) + pe, mj * (b33 - trb3) + pe
+        t12, t13, t23 = mj * b12, mj * b13, mj * b23
+        psi = V0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    else:                                   # Mooney-Rivlin, Yeoh (Abaqus form)
+        t11, t22, t33, t12, t13, t23, psi_e = hk.kirchhoff_3d(law, (mat[7], mat[8], mat[9], mat[10], K),
+                                                              J, c, b11, b22, b33, b12, b13, b23)
+        psi = V0 * psi_e
     # M = V0 P - Q hX (the hourglass force folded into the stress term)
     M11 = ((t11 * C11 + t12 * C21 + t13 * C31) * w + V11) - (Q0x * h0x + Q1x * h1x + Q2x * h2x + Q3x * h3x)
     M12 = ((t11 * C12 + t12 * C22 + t13 * C32) * w + V12) - (Q0x * h0y + Q1x * h1y + Q2x * h2y + Q3x * h3y)
@@ -285,18 +292,22 @@ def _node_forces(mq, b):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact):
+def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact, law):
     """Internal forces of one element (tuples and scalars in, scalars out, inlined): the
     composition :func:`_gradients` -> :func:`_material` -> :func:`_node_forces`, which the block
     kernels run as three SIMD loops.
 
     ``ue`` = (u0x, u0y, u0z, ..., u7z) u_n (m) and ``ve`` v_{n-1/2} (m/s) at the 8 nodes, ``b`` =
     B[J, A] (24, J-major, 1/m), ``hx`` = hX[c, J] (12, m), V0 (m^3), k_hg (N/m), Le (m), ``mat`` =
-    (mu, K, rho, cd, b1, b2, td) (td the stiffness-proportional damping time, s) and the previous
-    step's viscous stress ``prev`` (21).
+    (mu, K, rho, cd, b1, b2, td, C10, C01, C20, C30) (td the stiffness-proportional damping time, s;
+    mu, K the small-strain moduli; the C's in Pa, read by the rubbers other than Neo-Hookean) and
+    the previous step's viscous stress ``prev`` (21).
     ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
     returns zeros but det F when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for the
-    SIMD loop; valid for |det F - 1| < :data:`CBRT_RANGE`).
+    SIMD loop; valid for |det F - 1| < :data:`CBRT_RANGE`). ``law`` the elastic law
+    (:data:`detachwave.kernels.hyperelastic.NEO_HOOKEAN`, ``MOONEY_RIVLIN``, ``YEOH``; a literal in
+    the SIMD loops): Neo-Hookean runs the lines it always ran (the same bits), the others
+    :func:`detachwave.kernels.hyperelastic.kirchhoff_3d`; the damping terms use mu and K.
 
     Returns
     -------
@@ -315,7 +326,7 @@ def h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact):
     hourglass rates w_ci = gamma_cA v_Ai. The viscous stress and this work do not depend on
     J^(-1/3).
     """
-    r = _material(_gradients(ue, b), _gradients(ve, b), hx, V0, kh, Lc, mat, prev, exact)
+    r = _material(_gradients(ue, b), _gradients(ve, b), hx, V0, kh, Lc, mat, prev, exact, law)
     return _node_forces(r, b) + r[21:]
 
 
@@ -347,10 +358,10 @@ def _loads(k, nod, geo, vis):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def _element(k, nod, geo, mat, vis, exact):
+def _element(k, nod, geo, mat, vis, exact, law):
     """:func:`h8_element` of element k of a block (the block's buffers, :func:`_loads`)."""
     ue, ve, b, hx, V0, kh, Lc, prev = _loads(k, nod, geo, vis)
-    return h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact)
+    return h8_element(ue, ve, b, hx, V0, kh, Lc, mat, prev, exact, law)
 
 
 def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1, b2,
@@ -386,7 +397,8 @@ def internal_forces_reference(u, v, conn, B, V0, hX, k_hg, Le, material, cd, b1,
 
 
 # ---------------------------------------------------------------------------------------------
-# Viscoelastic (Prony series) variant (the model and the state: :mod:`detachwave.kernels.viscoelastic`).
+# Viscoelastic (Prony series) variant, on the Neo-Hookean law only (the config refuses the Prony series on
+# the other rubbers; the model and the state: :mod:`detachwave.kernels.viscoelastic`).
 # :func:`h8_element` is not touched: without Prony terms the element passes call it. This adds
 # the Prony overstress to M = V0 P - Q hX and keeps it with the viscous stress V (so that its work
 # is booked exactly, in ALLVD).
@@ -406,7 +418,7 @@ def h8_element_prony(ue, ve_, b, hx, V0, kh, Lc, mat, prev, exact, pa, cf):
     rows of the Prony block's ``out``)."""
     gu = _gradients(ue, b)
     gv = _gradients(ve_, b)
-    r = _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact)
+    r = _material(gu, gv, hx, V0, kh, Lc, mat, prev, exact, hk.NEO_HOOKEAN)
     H11, H12, H13, H21, H22, H23, H31, H32, H33 = gu[0], gu[1], gu[2], gu[3], gu[4], gu[5], gu[6], gu[7], gu[8]
     L11, L12, L13, L21, L22, L23, L31, L32, L33 = gv[0], gv[1], gv[2], gv[3], gv[4], gv[5], gv[6], gv[7], gv[8]
     mu, K = mat[0], mat[1]

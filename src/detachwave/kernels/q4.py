@@ -1,5 +1,7 @@
 r"""Compiled plane-strain Q4 element: one-point (reduced) integration, total Lagrangian,
-compressible Neo-Hookean, Flanagan-Belytschko stiffness hourglass control, bulk viscosity.
+compressible Neo-Hookean, Mooney-Rivlin or Yeoh rubber (Abaqus form,
+:mod:`detachwave.kernels.hyperelastic`), Flanagan-Belytschko stiffness hourglass control, bulk
+viscosity.
 
 Local node numbering (counter-clockwise)::
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from detachwave.kernels import hyperelastic as hk
 from detachwave.kernels import viscoelastic as ve
 from detachwave.kernels.blocks import RS, inv_cbrt, inv_cbrt_poly, to_blocks
 
@@ -87,15 +90,20 @@ def _gradients(ue, ve, bx0, bx1, by0, by1):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact):
+def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact, law):
     """Internal forces of one element from its nodal displacements ``ue`` = (u0x, u0y, ..., u3y)
     u_n (m) and velocities ``ve`` v_{n-1/2} (m/s), its geometry (B_0, B_1, t and A0, k_hg, Le as
-    in :func:`pack`), ``mat`` = (mu, K, rho, cd, b1, b2, td) (td the stiffness-proportional damping
-    time, s) and the previous step's viscous
+    in :func:`pack`), ``mat`` = (mu, K, rho, cd, b1, b2, td, C10, C01, C20, C30) (td the
+    stiffness-proportional damping time, s; mu, K the small-strain moduli; the C's in Pa, read by
+    the rubbers other than Neo-Hookean) and the previous step's viscous
     stress ``prev`` (6) (tuples and scalars in, scalars out, inlined).
 
     ``exact`` (a literal): True takes J^(-1/3) from :func:`inv_cbrt` (branches, any J > 0) and
     returns zeros when det F <= 0; False from :func:`inv_cbrt_poly` (branch-free, for SIMD loops).
+    ``law`` the elastic law (:data:`detachwave.kernels.hyperelastic.NEO_HOOKEAN`, ``MOONEY_RIVLIN``,
+    ``YEOH``): a literal in the SIMD loops (one loop per law, :mod:`detachwave.kernels.elements`);
+    Neo-Hookean runs the lines it always ran (the same bits), the others
+    :func:`detachwave.kernels.hyperelastic.kirchhoff_2d`. The damping terms use mu and K.
 
     Returns
     -------
@@ -118,7 +126,7 @@ def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact)
     """
     u0x, u0y, u1x, u1y, u2x, u2y, u3x, u3y = ue
     v0x, v0y, v1x, v1y, v2x, v2y, v3x, v3y = ve
-    mu, K, rho, cd, b1, b2, td = mat
+    mu, K, rho, cd, b1, b2, td = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6]
     p0, p1, p2, p3, p4, p5 = prev
     # with B_2 = -B_0, B_3 = -B_1 the gradients see the two diagonals only
     ax, ay, cx, cy, avx, avy, cvx, cvy, F11, F12, F21, F22, L11, L12, L21, L22 = _gradients(ue, ve, bx0, bx1, by0, by1)
@@ -151,10 +159,19 @@ def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact)
     s11 = td * (2.0 * mu * (D11 - trD / 3.0) + K * trD)
     s22 = td * (2.0 * mu * (D22 - trD / 3.0) + K * trD)
     s12 = td * 2.0 * mu * D12
-    p = K * J * (J - 1.0) + J * sig_v
-    t11 = mu * jm23 * (b11 - trb3) + p + J * s11
-    t22 = mu * jm23 * (b22 - trb3) + p + J * s22
-    t12 = mu * jm23 * b12 + J * s12
+    if law == hk.NEO_HOOKEAN:                   # the inline Neo-Hookean stress (its bits)
+        p = K * J * (J - 1.0) + J * sig_v
+        t11 = mu * jm23 * (b11 - trb3) + p + J * s11
+        t22 = mu * jm23 * (b22 - trb3) + p + J * s22
+        t12 = mu * jm23 * b12 + J * s12
+        psi_e = 0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0)
+    else:                                       # Mooney-Rivlin, Yeoh (Abaqus form)
+        e11, e22, e33, e12, psi_e = hk.kirchhoff_2d(law, (mat[7], mat[8], mat[9], mat[10], K),
+                                                    J, c, b11, b22, b12)
+        pv = J * sig_v
+        t11 = e11 + pv + J * s11
+        t22 = e22 + pv + J * s22
+        t12 = e12 + J * s12
     power = (sig_v * trD + s11 * D11 + s22 * D22 + 2.0 * s12 * D12) * J * A0
     iJ = A0 * iJ1
     # viscous Kirchhoff stress (bulk viscosity + Kelvin-Voigt), kept apart to book its work exactly
@@ -175,7 +192,7 @@ def q4_element(ue, ve, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact)
     h2 = kh * (q2 + td * w2)
     d1 = kh * td * w1
     d2 = kh * td * w2
-    psi = A0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
+    psi = A0 * psi_e
     # work of this step's and the previous step's viscous nodal forces on v_{n-1/2}:
     # f_v . v = A0 P_v : (v (x) B) + d . (gamma . v) = V : L + d . w
     work = ((V11 + p0) * L11 + (V12 + p1) * L12 + (V21 + p2) * L21 + (V22 + p3) * L22
@@ -206,14 +223,15 @@ def _loads(k, nod, geo, vis):
 
 
 @njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def _element(k, nod, geo, mat, vis, exact):
+def _element(k, nod, geo, mat, vis, exact, law):
     """:func:`q4_element` of element k of a block (the block's buffers, :func:`_loads`)."""
     ue, vv, g, prev = _loads(k, nod, geo, vis)
-    return q4_element(ue, vv, g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], mat, prev, exact)
+    return q4_element(ue, vv, g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], mat, prev, exact, law)
 
 
 # ---------------------------------------------------------------------------------------------
-# Viscoelastic (Prony series) variant: the model and the state are in
+# Viscoelastic (Prony series) variant, on the Neo-Hookean law only (the config refuses the Prony series on
+# the other rubbers): the model and the state are in
 # :mod:`detachwave.kernels.viscoelastic`. :func:`q4_element` is not touched (without Prony terms the
 # element passes call it, so they stay bit-identical and as fast); this adds the Prony overstress to
 # its forces and keeps it with the viscous stress (``vis``), so that its work is booked exactly, in
@@ -233,7 +251,7 @@ def q4_element_prony(ue, ve_, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev,
     Gam_k - G_k) (1). Returns q4_element's 19 values with the overstress in the forces, the powers
     and the kept viscous stress, then this step's S0 (S11, S22, S33, S12, p0; Pa) and F (F11, F12,
     F21, F22)."""
-    r = q4_element(ue, ve_, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact)
+    r = q4_element(ue, ve_, bx0, bx1, by0, by1, t0, t1, A0, kh, Lc, mat, prev, exact, hk.NEO_HOOKEAN)
     mu, K = mat[0], mat[1]
     a11, a22, a33, a12, ap = pa
     cg, ck = cf

@@ -40,7 +40,9 @@ P_LAW = 16                      # friction law (kernels.friction.LAWS): 0 coulom
 P_DC = 17                       # m, slip-weakening distance D_c
 P_PC_LENGTH = 18                # m, Prakash-Clifton slip length L of the normal-force regularization (0 = off)
 P_PC_VREF = 19                  # m/s, Prakash-Clifton reference velocity v*
-N_PAR = 20
+P_MAT_LAW = 20                  # the elastic law (kernels.hyperelastic): 0 neo_hookean, 1 mooney_rivlin, 2 yeoh
+P_C10, P_C01, P_C20, P_C30 = 21, 22, 23, 24     # Pa, its Abaqus coefficients (P_MU, P_BULK: mu0, K0)
+N_PAR = 25
 # --- acc indices ---
 A_WK, A_FD, A_VD_DAMP, A_SUB_X, A_SUB_V, A_FN, A_FT = 0, 1, 2, 3, 4, 5, 6
 A_WK_AHEAD, A_FD_AHEAD = 7, 8     # the parts of the last step's work booked over du_{n+1/2}
@@ -284,16 +286,19 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
     sc_lists, sc_fresh = self_contact.load_lists(sc)   # self-contact candidates of the last call
     mu, bulk, rho, cd, b1, b2 = par[P_MU], par[P_BULK], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
     stiffness_damping_time = par[P_STIFFNESS_DAMPING_TIME]
+    law, cm = int(par[P_MAT_LAW]), (par[P_C10], par[P_C01], par[P_C20], par[P_C30])
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
         dt_avg = 0.5 * (dt + dt_prev)
         last = clock[0] + dt >= t_stop * (1.0 - 1e-12) or taken + 1 == max_steps
         if serial:
             work, inverted = element_forces_scatter(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
-                                                    last, f_int, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
+                                                    last, f_int, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev,
+                                                    law, cm)
         else:
             work, inverted = element_forces(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
-                                            last, fe, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev)
+                                            last, fe, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev,
+                                            law, cm)
             gather(fe, node_ptr, node_slot, f_int)
         if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
             acc[A_VD] += 0.5 * dt_prev * work

@@ -1,4 +1,5 @@
-"""Compressible Neo-Hookean material (Abaqus form) and its characteristic wave speeds."""
+"""Rubbers in the Abaqus form (Neo-Hookean, Mooney-Rivlin, Yeoh) and their characteristic wave speeds."""
+from detachwave.material.hyperelastic import MooneyRivlin, Yeoh, material_from_config
 from detachwave.material.neo_hookean import (
     NeoHookean,
     WaveSpeeds,
@@ -6,4 +7,5 @@ from detachwave.material.neo_hookean import (
     wave_speeds,
 )
 
-__all__ = ["NeoHookean", "WaveSpeeds", "rayleigh_ratio", "wave_speeds"]
+__all__ = ["MooneyRivlin", "NeoHookean", "WaveSpeeds", "Yeoh", "material_from_config", "rayleigh_ratio",
+           "wave_speeds"]

@@ -28,14 +28,16 @@ those of the linearised solid, :func:`detachwave.material.neo_hookean.wave_speed
 :func:`check_parameters` validates a set of coefficients (positive D1 and mu0, and Drucker
 stability over a stretch range) for the config layer.
 
-Note: today's solver runs the Neo-Hookean law only; these laws are not yet wired into the
-element kernels (docs/materials.md).
+The solver runs them (``material.law`` in the config, :func:`material_from_config`; the Q4/H8
+element kernels branch on the law at the stress, docs/materials.md). The Prony series
+(:mod:`detachwave.kernels.viscoelastic`) runs on the Neo-Hookean law only.
 """
 from __future__ import annotations
 
 import math
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -108,9 +110,15 @@ class _AbaqusRubber:
         """E0* = E0 / (1 - nu0^2) (Pa), the small-strain contact modulus against a rigid body."""
         return self.small_strain().plane_strain_modulus
 
-    def wave_speeds(self) -> WaveSpeeds:
-        """c_s, c_p, c_R (m/s) of the linearised solid (mu0, K0, rho)."""
+    @cached_property
+    def speeds(self) -> WaveSpeeds:
+        """c_s, c_p, c_R (m/s) of the linearised solid (mu0, K0, rho), computed once (c_R is a root
+        solve), as :attr:`NeoHookean.speeds`."""
         return wave_speeds(self.shear_modulus, self.bulk_modulus, self.density)
+
+    def wave_speeds(self) -> WaveSpeeds:
+        """c_s, c_p, c_R (m/s) of the linearised solid (mu0, K0, rho): :attr:`speeds`."""
+        return self.speeds
 
     # --- the compiled kernels' view ---
     def kernel_law(self) -> tuple[int, tuple[float, float, float, float, float]]:
@@ -191,6 +199,71 @@ class Yeoh(_AbaqusRubber):
     @property
     def c01(self) -> float:
         return 0.0
+
+
+def coefficient_form(material) -> bool:
+    """True when a config [material] section gives the law by its Abaqus coefficients (any C
+    non-zero, or a law other than neo_hookean), False for the Neo-Hookean law from
+    ``youngs_modulus`` and one compressibility input (the default)."""
+    m = material
+    return m.law != "neo_hookean" or any(float(getattr(m, k)) != 0.0 for k in ("c10", "c01", "c20", "c30"))
+
+
+def bulk_modulus_of(material, mu0: float) -> float:
+    """K0 (Pa) of a config [material] section in the coefficient form, from its one compressibility
+    input: d1 (K0 = 2 / D1), bulk_to_shear_ratio (K0 = ratio mu0) or poisson_ratio
+    (K0 = 2 mu0 (1 + nu) / (3 (1 - 2 nu)))."""
+    m = material
+    if m.d1 is not None:
+        return 2.0 / float(m.d1)
+    if m.bulk_to_shear_ratio is not None:
+        return float(m.bulk_to_shear_ratio) * mu0
+    nu = float(m.poisson_ratio)
+    return 2.0 * mu0 * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu))
+
+
+def check_config(material, key: str = "material") -> None:
+    """Validate a config [material] section's law and coefficients (:func:`check_parameters`, which
+    names ``material.<key>``), and refuse the Prony series on a law other than Neo-Hookean. The
+    Neo-Hookean law from ``youngs_modulus`` (all C's zero) is the schema's own checks'."""
+    m = material
+    if m.law not in LAW_COEFFICIENTS:
+        check_parameters(m.law, c10=1.0, d1=1.0, key=key)          # an unknown law: refused, named
+    if m.law != "neo_hookean" and (m.prony_g or m.prony_k):
+        raise UserInputError(f"{key}.prony_g = {list(m.prony_g)} (and {key}.prony_k = {list(m.prony_k)}): "
+                             f"the Prony series runs on the Neo-Hookean law only, and {key}.law = {m.law!r}; "
+                             f"remove the Prony terms or set {key}.law = 'neo_hookean'.")
+    if not coefficient_form(m):
+        return
+    mu0 = 2.0 * (float(m.c10) + float(m.c01))
+    K0 = bulk_modulus_of(m, mu0) if mu0 > 0 else 1.0
+    check_parameters(m.law, c10=m.c10, c01=m.c01, c20=m.c20, c30=m.c30,
+                     d1=(m.d1 if m.d1 is not None else 2.0 / K0), density=m.density, key=key)
+
+
+def material_from_config(material):
+    """The run's material of a config [material] section: the counterpart of
+    :meth:`NeoHookean.from_config` for the three laws.
+
+    ``law = "neo_hookean"`` with all C's zero (the default): :meth:`NeoHookean.from_config` (E and one
+    compressibility input). Otherwise the Abaqus coefficients: Neo-Hookean (C10; mu = 2 C10),
+    :class:`MooneyRivlin` (C10, C01) or :class:`Yeoh` (C10, C20, C30), with K0 from ``d1``,
+    ``bulk_to_shear_ratio`` (K0 = ratio mu0) or ``poisson_ratio``; ``youngs_modulus`` is then not
+    read. The wave speeds and the stable step of every law are those of its small-strain moduli
+    mu0 = 2 (C10 + C01), K0."""
+    m = material
+    if not coefficient_form(m):
+        return NeoHookean.from_config(m)
+    check_config(m)
+    mu0 = 2.0 * (float(m.c10) + float(m.c01))
+    K0 = bulk_modulus_of(m, mu0)
+    rho = float(m.density)
+    if m.law == "neo_hookean":
+        return NeoHookean(shear_modulus=mu0, bulk_modulus=K0, density=rho)
+    d1 = float(m.d1) if m.d1 is not None else 2.0 / K0
+    if m.law == "mooney_rivlin":
+        return MooneyRivlin(c10=float(m.c10), c01=float(m.c01), d1=d1, density=rho)
+    return Yeoh(c10=float(m.c10), c20=float(m.c20), c30=float(m.c30), d1=d1, density=rho)
 
 
 def neo_hookean_coefficients(material: NeoHookean) -> tuple[float, float]:

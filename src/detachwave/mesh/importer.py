@@ -204,8 +204,9 @@ def from_geometry(geometry, mesh=None) -> ImportedMesh:
     if not 0.5 * r.contact_element_size <= h <= 2.0 * r.contact_element_size_median:
         warnings.warn(f"geometry.element_size_contact = {h:.4g} m but the contact edges of {r.source} are "
                       f"{r.contact_element_size:.4g} m (shortest) to {r.contact_element_size_median:.4g} m (median); "
-                      "the penalty stiffness and the contact tolerance use geometry.element_size_contact: set it to "
-                      "the mesh's shortest contact edge", stacklevel=2)
+                      "the contact tolerance (output.contact_tolerance, older configs) and the cost estimate's "
+                      "defaults use geometry.element_size_contact (the penalty stiffness uses the measured "
+                      "shortest contact edge): set it to the mesh's shortest contact edge", stacklevel=2)
     return imported
 
 
@@ -524,11 +525,7 @@ def from_meshio(m, units: str = "m", sets: Mapping[str, str] | None = None,
         boundaries.update(centre_line=line, scratch_line=scratch)
     mesh = Mesh(nodes, elements, boundaries)
     q = mesh_quality(mesh)
-    xc = nodes[contact]
-    if dim == 2:
-        edge = np.linalg.norm(xc[faces[:, 1]] - xc[faces[:, 0]], axis=1)
-    else:
-        edge = np.linalg.norm(xc[faces] - xc[np.roll(faces, -1, axis=1)], axis=2).ravel()
+    edge = contact_edges(nodes, contact, faces)
     report = ImportReport(source=source, dim=dim, n_nodes=mesh.n_nodes, n_elements=mesh.n_elements, units=units,
                           reoriented=reoriented, orphans_dropped=int(used.size - used.sum()), shift=shift,
                           contact_element_size=float(edge.min()), contact_element_size_median=float(np.median(edge)),
@@ -536,6 +533,23 @@ def from_meshio(m, units: str = "m", sets: Mapping[str, str] | None = None,
                           sets=report_sets)
     return ImportedMesh(mesh=mesh, contact=contact, contact_faces=faces, anchor=anchor, tracked=tracked,
                         line=line, scratch_line=scratch, report=report)
+
+
+def contact_edges(nodes: np.ndarray, contact: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The edge lengths (m) of the contact surface: its segments (2D, ``faces`` (n_f, 2)) or the
+    edges of its quads (3D, (n_f, 4); shared edges counted twice), ``faces`` indexing ``contact``."""
+    xc = nodes[contact]
+    if faces.shape[1] == 2:
+        return np.linalg.norm(xc[faces[:, 1]] - xc[faces[:, 0]], axis=1)
+    return np.linalg.norm(xc[faces] - xc[np.roll(faces, -1, axis=1)], axis=2).ravel()
+
+
+def contact_element_size(body) -> float:
+    """The shortest contact edge (m) of a body (:class:`detachwave.mesh.body.Body`), measured on its
+    mesh: what ``geometry.element_size_contact`` is for a built-in mesh, and what the penalty
+    stiffness of an imported one uses (:func:`detachwave.run.setup.contact_spec`); the
+    :class:`ImportReport`'s ``contact_element_size``."""
+    return float(contact_edges(body.mesh.nodes, body.contact, body.contact_faces).min())
 
 
 # ---------------------------------------------------------------------------------------------- writing

@@ -13,7 +13,10 @@ for every kind with a rule here (full half-disk and hemisphere, their caps, bloc
 tests/run/test_estimate.py). A geometry kind without such a rule here is estimated by building its real
 mesh when its area (volume) bound is small, else by building it with every element size scaled up
 and refining each coarse element by the local sizes the grading gives (:func:`_refined_count`),
-and as a last resort from its area (volume) at the geometric mean element size.
+and as a last resort from its area (volume) at the geometric mean element size. An imported mesh
+(``geometry.kind = "mesh"``) is read (:func:`detachwave.mesh.importer.from_geometry`, as the run
+reads it): its element and node counts are the file's, and its time step is that of its real
+shortest characteristic length (the model's, as the run's stable step).
 
 Constants (measured, see there):
 
@@ -41,6 +44,7 @@ import inspect
 import math
 import os
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -246,9 +250,32 @@ def _refined_count(config: Config, scale: float) -> tuple[float, float]:
     return n_el, n_el * mesh.n_nodes / mesh.n_elements
 
 
-def mesh_counts(config: Config) -> tuple[int, int, str]:
-    """(elements, nodes, method) of the mesh ``config`` asks for, without building it when large."""
+def _imported(config: Config):
+    """The imported body of a ``kind = "mesh"`` config (read once per file, units and sets)."""
+    import warnings
+
+    from detachwave.mesh.importer import from_geometry
     g = config.geometry
+    path = Path(g.mesh_file)
+    key = (str(path), path.stat().st_mtime_ns if path.exists() else 0, g.mesh_units,
+           tuple(sorted(g.mesh_sets.items())))
+    if _IMPORTED.get("key") != key:
+        with warnings.catch_warnings():          # the run itself warns about element_size_contact
+            warnings.simplefilter("ignore")
+            _IMPORTED.update(key=key, value=from_geometry(g))
+    return _IMPORTED["value"]
+
+
+_IMPORTED: dict = {}
+
+
+def mesh_counts(config: Config) -> tuple[int, int, str]:
+    """(elements, nodes, method) of the mesh ``config`` asks for, without building it when large
+    (an imported mesh: the file's counts)."""
+    g = config.geometry
+    if g.kind == "mesh":
+        mesh = _imported(config).mesh
+        return int(mesh.n_elements), int(mesh.n_nodes), "the imported mesh"
     dim = g.dimension
     rules = {"block": lambda: _block_counts(g, dim), "half_disk_cap": lambda: _cap_counts(g),
              "hemisphere_cap": lambda: _hemisphere_counts(g)}
@@ -292,12 +319,17 @@ def mesh_counts(config: Config) -> tuple[int, int, str]:
 
 def time_step_of(config: Config) -> float:
     """Estimated time step (s): see the module docstring."""
-    from detachwave.material import NeoHookean
+    from detachwave.material import material_from_config
     sv, g = config.solver, config.geometry
-    dim = g.dimension
-    c_p = NeoHookean.from_config(config.material).speeds.longitudinal
-    shape = 1.0 if g.kind == "block" else STEP_SHAPE_FACTOR[dim]
-    length = shape * g.element_size_contact / math.sqrt(dim)
+    material = material_from_config(config.material)     # any law: its small-strain c_p
+    c_p = material.speeds.longitudinal
+    if g.kind == "mesh":          # the imported mesh's shortest characteristic length
+        from detachwave.model import build_model
+        length = float(build_model(_imported(config).mesh, material).length.min())
+    else:
+        dim = g.dimension
+        shape = 1.0 if g.kind == "block" else STEP_SHAPE_FACTOR[dim]
+        length = shape * g.element_size_contact / math.sqrt(dim)
     xi = sv.bulk_viscosity_linear + sv.mesh_damping_ratio
     stable = length / c_p * (math.sqrt(1 + xi * xi) - xi)
     if sv.time_step > 0:

@@ -14,8 +14,9 @@ from detachwave.errors import UserInputError
 from detachwave.integrate.explicit import ContactSpec, Explicit, Prescribed
 from detachwave.kernels.self_contact import SelfContact
 from detachwave.kernels.viscoelastic import prony_parameters
-from detachwave.material import NeoHookean
+from detachwave.material import NeoHookean, material_from_config
 from detachwave.mesh.body import Body, build_body
+from detachwave.mesh.importer import contact_element_size
 from detachwave.mesh.mesh import Mesh
 from detachwave.model import build_model
 from detachwave.model_base import ElementModel
@@ -60,7 +61,7 @@ class Setup:
 
 def material_of(config: Config) -> NeoHookean:
     """The run's material (its wave speeds computed once, with it)."""
-    return NeoHookean.from_config(config.material)
+    return material_from_config(config.material)     # Neo-Hookean, Mooney-Rivlin or Yeoh
 
 
 def schedule_of(config: Config) -> Schedule:
@@ -71,12 +72,14 @@ def schedule_of(config: Config) -> Schedule:
 
 
 def contact_spec(config: Config, material: NeoHookean, bottom: np.ndarray, tributary: np.ndarray,
-                 sched: Schedule) -> ContactSpec:
-    """The substrate, friction and enforcement of the config (penalty stiffness auto = 10 E*/h)."""
+                 sched: Schedule, element_size: float | None = None) -> ContactSpec:
+    """The substrate, friction and enforcement of the config (penalty stiffness auto = 10 E*/h, h the
+    ``element_size`` given, an imported mesh's measured contact edge, else geometry.element_size_contact)."""
     ct, ld = config.contact, config.loading
     k_pen = 0.0
     if ct.enforcement == "penalty":
-        k_pen = ct.penalty_stiffness or 10.0 * material.plane_strain_modulus / config.geometry.element_size_contact
+        h = element_size or config.geometry.element_size_contact
+        k_pen = ct.penalty_stiffness or 10.0 * material.plane_strain_modulus / h
     return ContactSpec(bottom, ct.static_friction, ct.kinetic_friction, ct.friction_decay, k_pen,
                        ld.sliding_velocity, sched.slide_start, ld.ramp_time, tributary,
                        friction_law=ct.friction_law, slip_weakening_distance=ct.slip_weakening_distance,
@@ -153,7 +156,8 @@ def build(config: Config, body: Body | None = None) -> Setup:
     model = build_model(body.mesh, material, sv.hourglass_stiffness)
     sched = schedule_of(config)
     presc = indentation(body, ld.indentation_depth, ld.indentation_time)
-    contact = contact_spec(config, material, body.contact, body.tributary(), sched)
+    contact = contact_spec(config, material, body.contact, body.tributary(), sched,
+                           contact_element_size(body) if body.kind == "mesh" else None)
     damping_time, stable, penalty_step = stable_steps(config, model, contact)
     self_contact, penalty_step = self_contact_of(config, body, model, stable, penalty_step)
     dt = time_step(config, stable, penalty_step, model.dilatational_speed)

@@ -274,9 +274,9 @@ def flat_parameters(config: Config) -> dict[str, Any]:
 
 def wave_speeds(config: Config) -> dict[str, float]:
     """c_R, c_s, c_p (m/s) of the point's material, known before it runs."""
-    from detachwave.material.neo_hookean import NeoHookean
+    from detachwave.material import material_from_config
 
-    speeds = NeoHookean.from_config(config.material).speeds
+    speeds = material_from_config(config.material).speeds     # any law: its small-strain speeds
     return {"rayleigh_wave_speed": speeds.rayleigh, "shear_wave_speed": speeds.shear,
             "longitudinal_wave_speed": speeds.longitudinal}
 
