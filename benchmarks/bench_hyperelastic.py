@@ -1,5 +1,5 @@
 """Cost of the Mooney-Rivlin and Yeoh stress against the Neo-Hookean one, and their share of an
-element pass: `python benchmarks/bench_hyperelastic.py [--json] [--quick] [--no-wired]`; with `--accuracy` the
+element pass and a step: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`; with `--accuracy` the
 laws' max relative errors against the independent truths of tests/core/test_hyperelastic.py.
 
 Stress alone: a tight, vectorizable loop over N points (structure of arrays, as the element
@@ -13,29 +13,26 @@ b = F F^T from F, calls the stress and stores the in-plane Kirchhoff stress and 
 (the law's branch taken once outside the loop, a constant law inside: one SIMD loop per law,
 as the module docstring of detachwave.kernels.hyperelastic asks of the element kernels).
 
-Element pass: the package's serial element pass (kernels.elements.element_forces_scatter) over
-a block mesh of about 10k Q4 and 4k H8 elements at a small random deformation, and the full step
-of the integrator (forces, predictor, contact, energy bookkeeping) per element for comparison.
+Element pass and full step, per law (the laws wired into the kernels): the package's serial
+element pass (kernels.elements.element_forces_scatter, with the law's number and C's) and the full
+serial step of the integrator (forces, predictor, energy bookkeeping; Explicit.advance_to, the law
+from the model's material) over a block mesh of about 40k Q4 and 27k H8 elements at a small random
+deformation (|H| ~ 0.03, J - 1 ~ 1e-2: the SIMD path), for the Neo-Hookean law and for
+Mooney-Rivlin (C10 = 0.3 mu, C01 = 0.2 mu) and Yeoh (C10 = 0.5 mu, C20 = -0.02 mu, C30 = 0.004 mu)
+of the same mu0, K0. The issue's budget: each law at most 10 % over Neo-Hookean, in 2D and 3D.
 
-The wiring, previewed (``wired``): the element pass of copies of kernels/q4.py, h8.py and
-elements.py, unchanged ("original") and with the Neo-Hookean lines of q4_element / h8._material
-replaced by the law's stress function (the wiring plan; compiled without cache, a few minutes;
-skipped when those lines have changed, or with ``--no-wired``). This is the budget's measure:
-the issue asks the laws at no more than 10 % of the element kernels' cost.
-
-All variants are timed in alternation (one run of each, repeated), so that a change of machine
+All variants are timed in alternation (one run of each, repeated, the order rotated), so that a change of machine
 load hits them alike, in CPU time of the calling thread (``time.thread_time``: one numba thread
 runs in it), so that the time other jobs hold the core is not counted and short and long runs
 compare (on a shared machine wall time penalises the longer runs, which are preempted more often);
-the medians are reported, in ns per element (per stress evaluation). The
-cost of a law is then ``(t_law - t_nh_inline) / t_element_pass``: the issue's budget is <= 10 %.
-One thread (``numba.set_num_threads(1)``), after a warm-up that compiles or loads the cache.
+the medians are reported, in ns per element-cycle (per stress evaluation), with the
+element-cycles/s they make, and the ratios of each law to Neo-Hookean (of the medians and of the
+minima). One thread (``numba.set_num_threads(1)``), after a warm-up that compiles or loads the cache.
 """
 from __future__ import annotations
 
 import dataclasses
 import json
-import re
 import statistics
 import sys
 import time
@@ -188,208 +185,90 @@ def _stress_cases(n: int, reps: int):
     return cases
 
 
+def _law_materials(mu: float, K: float, rho: float) -> dict:
+    """The three laws with the same small-strain moduli mu0 = mu, K0 = K."""
+    from detachwave.material import MooneyRivlin, NeoHookean, Yeoh
+    d1 = 2.0 / K
+    return {"nh": NeoHookean(shear_modulus=mu, bulk_modulus=K, density=rho),
+            "mr": MooneyRivlin(c10=0.3 * mu, c01=0.2 * mu, d1=d1, density=rho),
+            "yeoh": Yeoh(c10=0.5 * mu, c20=-0.02 * mu, c30=0.004 * mu, d1=d1, density=rho)}
+
+
 def _element_cases(n2: int, n3: int, steps: int):
-    """The serial element pass and the full serial step per element, Q4 and H8."""
+    """The serial element pass and the full serial step per element, Q4 and H8, per law."""
     from detachwave.integrate.explicit import Explicit
     from detachwave.kernels import elements
     from detachwave.material import NeoHookean
+    from detachwave.material.hyperelastic import kernel_law
     from detachwave.mesh.generate import block
     from detachwave.mesh.generate3d import block3d
     from detachwave.model import build_model
 
-    mat = NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0)
-    cd = mat.wave_speeds().longitudinal
+    base = NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0)
+    laws = _law_materials(base.shear_modulus, base.bulk_modulus, base.density)
     cases, sizes = {}, {}
     ny = max(1, int(round(np.sqrt(n2 / 4.0))))
     nz = max(1, int(round((n3 / 4.0) ** (1 / 3))))
     for dim, mesh in ((2, block(4 * ny * 1e-3, ny * 1e-3, 1e-3)),
                       (3, block3d(2 * nz * 1e-3, 2 * nz * 1e-3, nz * 1e-3, 1e-3))):
-        model = build_model(mesh, mat)
-        ig = Explicit(model, 0.5 * model.stable_time_step(0.06), serial=True)
-        rng = np.random.default_rng(1)
-        ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)       # |H| ~ 0.03: J - 1 ~ 1e-2
-        ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
-        ig.vn[:] = ig.v
-        args = (ig.u, ig.v, ig.conn, ig.geo, mat.shear_modulus, mat.bulk_modulus, mat.density, cd, 0.06, 1.2,
-                0.0, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
-                ig.dt)
-
-        def passes(args=args):
-            for _ in range(steps):
-                elements.element_forces_scatter(*args)
-
         tag = "q4" if dim == 2 else "h8"
-        cases[f"{tag} element pass"] = passes
-        cases[f"{tag} full step"] = (lambda ig=ig: ig.advance_to(np.inf, max_steps=steps))
         sizes[tag] = mesh.n_elements
+        for name, mat in laws.items():
+            model = build_model(mesh, mat)
+            ig = Explicit(model, 0.5 * model.stable_time_step(0.06), serial=True)
+            rng = np.random.default_rng(1)
+            ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)       # |H| ~ 0.03: J - 1 ~ 1e-2
+            ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
+            ig.vn[:] = ig.v
+            law, cm = kernel_law(mat)
+            cd = mat.wave_speeds().longitudinal
+            args = (ig.u, ig.v, ig.conn, ig.geo, mat.shear_modulus, mat.bulk_modulus, mat.density, cd, 0.06, 1.2,
+                    0.0, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
+                    ig.dt, law, np.array(cm[:4]))
+
+            def passes(args=args):
+                for _ in range(steps):
+                    elements.element_forces_scatter(*args)
+
+            cases[f"{tag} {name} element pass"] = passes
+            cases[f"{tag} {name} full step"] = (lambda ig=ig: ig.advance_to(np.inf, max_steps=steps))
     return cases, sizes
 
 
-# ---------------------------------------------------------------------------------------------
-# The wiring, previewed: the package's element pass with the law's stress in place of the inline
-# Neo-Hookean one. The sources of kernels/q4.py, kernels/h8.py and kernels/elements.py are copied,
-# the Neo-Hookean lines of q4_element and h8._material replaced by the call the wiring plan
-# proposes (the law and its coefficients as module constants here; the wiring passes them as
-# arguments), compiled without cache, and the element pass timed against the unchanged copy.
-
-_Q4_OLD = """    p = K * J * (J - 1.0) + J * sig_v
-    t11 = mu * jm23 * (b11 - trb3) + p + J * s11
-    t22 = mu * jm23 * (b22 - trb3) + p + J * s22
-    t12 = mu * jm23 * b12 + J * s12
-"""
-_Q4_NEW = """    e11, e22, e33, e12, psi_e = _hk.kirchhoff_2d(_LAW, _CM, J, c, b11, b22, b12)
-    pv = J * sig_v
-    t11 = e11 + pv + J * s11
-    t22 = e22 + pv + J * s22
-    t12 = e12 + J * s12
-"""
-_Q4_PSI = "    psi = A0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))\n"
-_H8_OLD = """    mj = mu * jm23
-    pe = K * J * (J - 1.0)
-    t11, t22, t33 = mj * (b11 - trb3) + pe, mj * (b22 - trb3) + pe, mj * (b33 - trb3) + pe
-    t12, t13, t23 = mj * b12, mj * b13, mj * b23
-    psi = V0 * (0.5 * mu * (jm23 * 3.0 * trb3 - 3.0) + 0.5 * K * (J - 1.0) * (J - 1.0))
-"""
-_H8_NEW = """    t11, t22, t33, t12, t13, t23, psi_e = _hk.kirchhoff_3d(_LAW, _CM, J, c, b11, b22, b33, b12, b13, b23)
-    psi = V0 * psi_e
-"""
-_ELEMENTS_IMPORT = "from detachwave.kernels import h8, q4\n"
-
-
-def _load_source(name: str, src: str):
-    import importlib.util
-    import tempfile
-    from pathlib import Path
-
-    path = Path(tempfile.mkdtemp(prefix="bench_wired_")) / f"{name}.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def _wired_elements(tag: str, law: int | None, cm):
-    """A copy of kernels.elements running copies of q4/h8 with the law's stress wired in (``law``
-    None: unchanged copies); None when the kernels' lines are not those this rewrites."""
-    import inspect
-
-    from detachwave.kernels import elements, h8, q4
-    srcs = {}
-    for fam, mod, edits in (("q4", q4, [(_Q4_OLD, _Q4_NEW), (_Q4_PSI, "    psi = A0 * psi_e\n")]),
-                            ("h8", h8, [(_H8_OLD, _H8_NEW)])):
-        src = inspect.getsource(mod).replace("cache=True", "cache=False")
-        if law is not None:
-            for old, new in edits:
-                if src.count(old) != 1:
-                    return None
-                src = src.replace(old, new)
-            src = src.replace("from __future__ import annotations\n",
-                              "from __future__ import annotations\n"
-                              f"from detachwave.kernels import hyperelastic as _hk\n_LAW = {int(law)}\n"
-                              f"_CM = {tuple(float(x) for x in cm)!r}\n", 1)
-        srcs[fam] = src
-    src = inspect.getsource(elements).replace("cache=True", "cache=False")
-    if src.count(_ELEMENTS_IMPORT) != 1:
-        return None
-    src = src.replace(_ELEMENTS_IMPORT, f"import wired_h8_{tag} as h8\nimport wired_q4_{tag} as q4\n")
-    _load_source(f"wired_q4_{tag}", srcs["q4"])
-    _load_source(f"wired_h8_{tag}", srcs["h8"])
-    return _load_source(f"wired_elements_{tag}", src)
-
-
-def _wired_cases(n2: int, n3: int, steps: int):
-    """{name: callable} of the element pass of the unchanged copy ("original") and of the wired
-    laws (law0 with C10 = mu/2, mr, yeoh; the same mu0, K0), Q4 and H8, the elements each run
-    evaluates, and the largest difference of the wired law0's forces from the original's
-    (relative to the largest force); ({}, {}, None) when the kernels' lines have changed."""
-    from detachwave.integrate.explicit import Explicit
-    from detachwave.material import NeoHookean
-    from detachwave.mesh.generate import block
-    from detachwave.mesh.generate3d import block3d
-    from detachwave.model import build_model
-
-    mat = NeoHookean.from_inputs(1.1e6, 1150.0, bulk_to_shear_ratio=20.0)
-    mu, K = mat.shear_modulus, mat.bulk_modulus
-    variants = {"original": (None, None), "law0": (hk.NEO_HOOKEAN, (0.5 * mu, 0.0, 0.0, 0.0, K)),
-                "mr": (hk.MOONEY_RIVLIN, (0.30 * mu, 0.20 * mu, 0.0, 0.0, K)),
-                "yeoh": (hk.YEOH, (0.5 * mu, 0.0, -0.02 * mu, 0.004 * mu, K))}
-    mods = {}
-    for name, (law, cm) in variants.items():
-        mods[name] = _wired_elements(name, law, cm)
-        if mods[name] is None:
-            return {}, {}, None
-    ny = max(1, int(round(np.sqrt(n2 / 4.0))))
-    nz = max(1, int(round((n3 / 4.0) ** (1 / 3))))
-    cases, count, diff = {}, {}, 0.0
-    for fam, mesh in (("q4", block(4 * ny * 1e-3, ny * 1e-3, 1e-3)),
-                      ("h8", block3d(2 * nz * 1e-3, 2 * nz * 1e-3, nz * 1e-3, 1e-3))):
-        model = build_model(mesh, mat)
-        ig = Explicit(model, 0.5 * model.stable_time_step(0.06), serial=True)
-        rng = np.random.default_rng(1)
-        ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)
-        ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
-        args = (ig.u, ig.v, ig.conn, ig.geo, mu, K, mat.density, mat.wave_speeds().longitudinal, 0.06, 1.2,
-                1e-7, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
-                ig.dt)
-        forces = {}
-        for name, mod in mods.items():
-            vis0 = ig.vis.copy()
-            mod.element_forces_scatter(*args)           # compile, and the forces of this state
-            forces[name] = ig.f_int.copy()
-            ig.vis[:] = vis0
-
-            def passes(mod=mod, args=args):
-                for _ in range(steps):
-                    mod.element_forces_scatter(*args)
-
-            cases[f"{fam} wired {name}"] = passes
-        diff = max(diff, np.abs(forces["law0"] - forces["original"]).max() / np.abs(forces["original"]).max())
-        count[fam] = mesh.n_elements * steps
-    return cases, count, diff
-
-
-def run(quick: bool = False, with_wired: bool = True) -> dict:
+def run(quick: bool = False) -> dict:
     numba.set_num_threads(1)
-    n, reps, steps, repeats = (4096, 200, 20, 5) if quick else (4096, 1000, 100, 11)
+    n, reps, steps, repeats = (4096, 200, 10, 5) if quick else (4096, 1000, 40, 11)
     stress = _stress_cases(n, reps)
-    elems, sizes = _element_cases(10_000, 4_000, steps)
-    wired, wcount, wdiff = _wired_cases(10_000, 4_000, steps) if with_wired else ({}, {}, None)
+    elems, sizes = _element_cases(40_000, 27_000, steps)
     per = {k: n * reps for k in stress}
     per.update({k: sizes[k[:2]] * steps for k in elems})
-    per.update({k: wcount[k[:2]] for k in wired})
-    cases = {**stress, **elems, **wired}
+    cases = {**stress, **elems}
     for f in cases.values():                # compile / load the cache, warm up
         f()
     times = {k: [] for k in cases}
-    for _ in range(repeats):                # alternating runs
-        for k, f in cases.items():
+    keys = list(cases)
+    for r in range(repeats):                # alternating runs, the order rotated every repeat (no case
+        for k in keys[r % len(keys):] + keys[:r % len(keys)]:      # always runs after the same one)
             t0 = time.thread_time()         # CPU time of this thread: not the time other jobs hold the core
-            f()
+            cases[k]()
             times[k].append((time.thread_time() - t0) / per[k] * 1e9)
     med = {k: statistics.median(v) for k, v in times.items()}
     low = {k: min(v) for k, v in times.items()}
     out = {"ns_per_element": med, "min_ns": low, "max_ns": {k: max(v) for k, v in times.items()},
-           "elements": sizes, "points": n, "repeats": repeats}
+           "element_cycles_per_s": {k: 1e9 / v for k, v in med.items() if k[:2] in ("q4", "h8")},
+           "elements": sizes, "points": n, "repeats": repeats, "steps": steps}
     # the ratios from the medians and, on a shared machine where other jobs take the cores in
     # turn, from the fastest runs (the least disturbed)
     for key, t in (("ratios", med), ("ratios_of_minima", low)):
         ratios = {}
         for d, tag in (("2d", "q4"), ("3d", "h8")):
             base = t[f"{d} nh_inline"]
-            pas = t[f"{tag} element pass"]
-            ratios[f"{d} stress nh_inline / {tag} element pass"] = base / pas
             for law in ("law0", "mr", "yeoh"):
-                ratios[f"{d} {law} / nh_inline"] = t[f"{d} {law}"] / base
-                ratios[f"{d} {law} extra / {tag} element pass"] = (t[f"{d} {law}"] - base) / pas
-        for tag in ("q4", "h8") if wired else ():
-            orig = t[f"{tag} wired original"]
-            for law in ("law0", "mr", "yeoh"):
-                ratios[f"{tag} wired {law} / unchanged copy"] = t[f"{tag} wired {law}"] / orig
+                ratios[f"{d} stress {law} / nh_inline"] = t[f"{d} {law}"] / base
+            for what in ("element pass", "full step"):
+                for law in ("mr", "yeoh"):
+                    ratios[f"{tag} {law} / nh {what}"] = t[f"{tag} {law} {what}"] / t[f"{tag} nh {what}"]
         out[key] = ratios
-    out["wired"] = bool(wired)
-    out["wired_law0_force_difference"] = wdiff
     return out
 
 
@@ -507,18 +386,17 @@ def main(argv) -> None:
         for k, v in accuracy().items():
             print(f"  {k:66s} {v:.3g}")
         return
-    res = run(quick="--quick" in argv, with_wired="--no-wired" not in argv)
+    res = run(quick="--quick" in argv)
     if "--json" in argv:
         print(json.dumps(res, indent=2))
         return
-    print(f"CPU ns per element / per stress evaluation (median of {res['repeats']} alternating runs, 1 thread; "
-          f"{res['points']} points, Q4 {res['elements']['q4']} and H8 {res['elements']['h8']} elements)")
+    print(f"CPU ns per element-cycle / per stress evaluation (median of {res['repeats']} alternating runs, 1 thread; "
+          f"{res['points']} points, Q4 {res['elements']['q4']} and H8 {res['elements']['h8']} elements, "
+          f"{res['steps']} steps a run)")
     for k, v in res["ns_per_element"].items():
-        print(f"  {k:22s} {v:9.2f}   [min {res['min_ns'][k]:.2f}, max {res['max_ns'][k]:.2f}]")
-    if res["wired"]:
-        print(f"  wired law0 forces vs the unchanged copy: {res['wired_law0_force_difference']:.2e} of the largest")
-    elif "--no-wired" not in argv:
-        print("  (the wiring preview was skipped: the kernels' Neo-Hookean lines are not those it rewrites)")
+        rate = res["element_cycles_per_s"].get(k)
+        extra = f"   {rate / 1e6:6.2f} M element-cycles/s" if rate else ""
+        print(f"  {k:24s} {v:9.2f}   [min {res['min_ns'][k]:.2f}, max {res['max_ns'][k]:.2f}]{extra}")
     print("ratios: of the medians, of the minima")
     for k, v in res["ratios"].items():
         print(f"  {k:44s} {v:7.3f} {res['ratios_of_minima'][k]:7.3f}")

@@ -1,0 +1,128 @@
+"""The quick demo's kymograph on the built-in half-disk, on that mesh written by meshio and read
+back, on that mesh with its interior nodes perturbed, and on the gmsh-made half-disk of the same
+density (examples/parts/half_disk.py at 0.2 mm): the run-to-run noise of the front count, the
+front-crossing frequency and the median front speed, and whether the gmsh mesh's values lie in it
+(docs/own-sample.md, section 8).
+
+    NUMBA_NUM_THREADS=1 python benchmarks/demo_mesh_noise.py -o noise [--seeds 8] [--mesh-seeds 4]
+
+Cases (each a run folder under the output folder, analysed as `detachwave demo --quick` is):
+
+    builtin        the quick demo (geometry.kind = "half_disk", 0.2 mm at the contact)
+    msh, inp       its mesh written by meshio (gmsh 2.2 with physical groups; Abaqus *NSET) and
+                   imported (kind = "mesh"): expected bit for bit the built-in run
+    perturb S      its mesh with every interior node (not on the contact arc or the anchored
+                   diameter) moved by a uniform random vector of up to 1e-9 R = 2e-11 m (seed S):
+                   round-off-level perturbations, the run-to-run noise
+    perturbmesh S  the same with up to 1 % of the contact element size (2 um): a slightly
+                   different mesh of the same density
+    gmsh           examples/parts/half_disk.py at h_contact 0.2 mm, h_far 1 mm, fine zone 24 mm
+                   (the quick demo's sizes), the demo's quick loading
+
+Prints one line per case (forward fronts, crossing frequency at x = 0 with its uncertainty and
+the number of crossings, median front speed) and whether the msh/inp runs are bit-identical to
+the built-in one; rows.jsonl in the output folder holds the same.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+PARTS = Path(__file__).resolve().parents[1] / "examples" / "parts"
+
+
+def run_case(out: Path, case: str, seed: int = 0) -> dict:
+    import meshio
+
+    import detachwave as dw
+    from detachwave.mesh import importer as I
+    from detachwave.mesh.body import build_mesh
+    from detachwave.run.demo import demo_base
+    from detachwave.run.procedure import simulate
+
+    base = demo_base(quick=True)
+    builtin = dw.load_config(base=base)
+    mesh = build_mesh(builtin.geometry)
+    as_mesh = ['geometry.kind="mesh"', f"geometry.element_size_contact={builtin.geometry.element_size_contact}"]
+    run = out / (case + (str(seed) if case.startswith("perturb") else ""))
+    if case == "builtin":
+        simulate(builtin, run, progress=False, overwrite=True)
+    elif case in ("msh", "inp"):
+        path = out / f"demo.{case}"
+        if case == "msh":
+            meshio.write(path, I.to_meshio_groups(mesh), file_format="gmsh22", binary=False)
+        else:
+            meshio.write(path, I.to_meshio(mesh))
+        simulate(dw.load_config(base=base, overrides=as_mesh + [f'geometry.mesh_file="{path}"']), run,
+                 progress=False, overwrite=True)
+    elif case in ("perturb", "perturbmesh"):
+        rng = np.random.default_rng(seed)
+        interior = np.ones(mesh.n_nodes, bool)
+        interior[mesh.boundary("bottom")] = interior[mesh.boundary("top")] = False
+        m = I.to_meshio(mesh)
+        scale = 1e-9 * builtin.geometry.radius if case == "perturb" else 0.01 * builtin.geometry.element_size_contact
+        m.points[interior] += scale * rng.uniform(-1.0, 1.0, (int(interior.sum()), 2))
+        simulate(dw.load_config(base=base, overrides=as_mesh + ['geometry.mesh_file="in-memory"']), run,
+                 progress=False, overwrite=True, mesh=m)
+    elif case == "gmsh":
+        sys.path.insert(0, str(PARTS))
+        import half_disk
+        msh, _ = half_disk.build(out / "gmsh_part", 0.2, 1.0, 24.0)      # mm: the quick demo's sizes
+        simulate(dw.load_config(base=base, overrides=as_mesh + [f'geometry.mesh_file="{msh}"',
+                                                                'geometry.mesh_units="mm"']),
+                 run, progress=False, overwrite=True)
+    else:
+        raise ValueError(case)
+    s = json.loads((run / "summary.json").read_text())
+    fw = s["fronts_by_kind"]["forward"]
+    return {"case": run.name, "forward_fronts": fw["count"],
+            "crossing_frequency": s["frequency"]["forward_front_frequency"],
+            "crossing_uncertainty": s["frequency"]["forward_front_uncertainty"],
+            "crossings": s["frequency"]["forward_front_crossings"],
+            "median_speed": fw["speed_mean"]["median"], "folder": str(run)}
+
+
+def bit_identical(a: Path, b: Path) -> list[str]:
+    """The result variables (all but wall_time) that differ between two run folders."""
+    import xarray as xr
+    x, y = xr.open_dataset(a / "result.nc"), xr.open_dataset(b / "result.nc")
+    return [k for k in x.data_vars if k != "wall_time"
+            and not np.array_equal(x[k].values, y[k].values, equal_nan=x[k].dtype.kind == "f")]
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-o", "--out", type=Path, default=Path("demo-mesh-noise"))
+    ap.add_argument("--seeds", type=int, default=8, help="round-off perturbations (1e-9 R)")
+    ap.add_argument("--mesh-seeds", type=int, default=4, help="mesh perturbations (1 %% of h)")
+    a = ap.parse_args(argv)
+    a.out.mkdir(parents=True, exist_ok=True)
+    cases = ([("builtin", 0), ("msh", 0), ("inp", 0)] + [("perturb", s) for s in range(1, a.seeds + 1)]
+             + [("perturbmesh", s) for s in range(1, a.mesh_seeds + 1)] + [("gmsh", 0)])
+    rows = []
+    for case, seed in cases:
+        r = run_case(a.out, case, seed)
+        rows.append(r)
+        with open(a.out / "rows.jsonl", "a") as f:
+            f.write(json.dumps(r) + "\n")
+        print(f"{r['case']:14s} forward fronts {r['forward_fronts']:3d}   crossings {r['crossing_frequency']:7.1f} "
+              f"+- {r['crossing_uncertainty']:5.0f} Hz ({r['crossings']})   median speed {r['median_speed']:.2f} m/s",
+              flush=True)
+    for fmt in ("msh", "inp"):
+        differ = bit_identical(a.out / "builtin", a.out / fmt)
+        print(f"{fmt} round trip: " + ("bit-identical to the built-in run" if not differ else f"differs in {differ}"))
+    noise = [r for r in rows if r["case"] == "builtin" or r["case"].startswith("perturb") and
+             not r["case"].startswith("perturbmesh")]
+    for key in ("forward_fronts", "crossing_frequency", "median_speed"):
+        v = [r[key] for r in noise]
+        g = next(r[key] for r in rows if r["case"] == "gmsh")
+        print(f"{key}: round-off noise {min(v):.6g} .. {max(v):.6g}; gmsh {g:.6g} "
+              + ("inside" if min(v) <= g <= max(v) else "outside"))
+
+
+if __name__ == "__main__":
+    main()
