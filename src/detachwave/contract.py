@@ -39,6 +39,7 @@ WHEN = {
     "normal_force": "with loading.normal_force > 0",
     "mean_pressure": "with loading.mean_pressure > 0",
     "load_control": "with loading.normal_force > 0 or loading.mean_pressure > 0",
+    "pendulum": "with loading.mode = \"pendulum\"",
 }
 
 
@@ -113,8 +114,10 @@ TIME_SERIES = (
        units_3d="N"),
     _v("tangential_force_y", T, "N m-1", "tangential contact force on the elastomer along y",
        when="3d", units_3d="N"),
-    _v("substrate_displacement", T, "m", "substrate displacement along x"),
-    _v("tracked_ux", T, "m", "tangential displacement of the tracked bottom point"),
+    _v("substrate_displacement", T, "m", "substrate displacement along x",
+       comment="loading.mode = pendulum: relative to the sample (the sample-following frame)"),
+    _v("tracked_ux", T, "m", "tangential displacement of the tracked bottom point",
+       comment="loading.mode = pendulum: in the sample-following frame"),
     _v("tracked_uy", T, "m", "vertical displacement of the tracked bottom point (2D); "
        "displacement along y (3D)"),
     _v("tracked_uz", T, "m", "vertical displacement of the tracked bottom point", when="3d"),
@@ -131,6 +134,13 @@ TIME_SERIES = (
     _v("frame_time_step", T, "s", "time step used over the interval ending at the frame",
        comment="solver.adaptive_time_step: min(time_step, safety_factor x stable step of the deformed mesh), "
                "evaluated at the start of the interval; the parameter time_step is the initial step"),
+    _v("arm_angle", T, "rad", "angle of the pendulum arm from the vertical", when="pendulum",
+       comment="> 0 towards -x (the sample's direction of motion); 0 at the arc's lowest point"),
+    _v("arm_angular_velocity", T, "rad s-1", "angular velocity of the pendulum arm", when="pendulum"),
+    _v("sample_speed", T, "m s-1", "speed of the sample on the arm's arc (arm_length x arm_angular_velocity)",
+       when="pendulum", comment="the speed of the reference lowest point along -x at the bottom of the arc"),
+    _v("arm_energy", T, "J m-1", "kinetic + potential energy of the arm (without the sample)", when="pendulum",
+       units_3d="J", comment="at the energies' time; its loss is ALLWK, the arm's work on the sample"),
 )
 
 FIELDS = (
@@ -242,6 +252,22 @@ PARAMETERS = (
        when="load_control"),
     _v("indentation_depth_found", (), "m", "indentation depth that gives the target load",
        when="load_control"),
+    _v("arm_length", (), "m", "pendulum arm length: pivot to the sample's lowest point", when="pendulum"),
+    _v("arm_inertia_total", (), "kg m", "moment of inertia of the arm with the anchor nodes about the pivot",
+       units_3d="kg m2", when="pendulum"),
+    _v("arm_free_inertia", (), "kg m", "moment of inertia of the arm with the rigid sample about the pivot",
+       units_3d="kg m2", when="pendulum"),
+    _v("arm_gravity_moment", (), "N", "arm weight times its centre-of-mass distance m g l_c",
+       units_3d="N m", when="pendulum"),
+    _v("arm_start_angle", (), "rad", "arm angle at the start of the simulated pass", when="pendulum"),
+    _v("arm_start_angular_velocity", (), "rad s-1", "arm angular velocity at the start", when="pendulum"),
+    _v("arm_touch_angle", (), "rad", "arm angle of first touch of the rigid sample", when="pendulum",
+       comment="NaN when the sample never reaches the glass"),
+    _v("pendulum_free_speed", (), "m s-1", "speed of the sample at the arc's lowest point without contact",
+       when="pendulum", comment="also the sliding_velocity attribute of a pendulum pass"),
+    _v("pendulum_touch_time", (), "s", "time of first touch of the free arm", when="pendulum",
+       comment="also indentation_end_time and sliding_start_time of a pendulum pass"),
+    _v("pendulum_bottom_time", (), "s", "time the free arm reaches the arc's lowest point", when="pendulum"),
 )
 
 VARIABLES = {v.name: v for v in (*COORDINATES, *TIME_SERIES, *FIELDS, *SNAPSHOT_VARIABLES,
@@ -264,20 +290,25 @@ GLOBAL_ATTRIBUTES = {
     "git_hash": ("always", "short git hash of the source ('unknown' outside a checkout)"),
     "config": ("always", "the resolved configuration as TOML (also config.toml in the run folder)"),
     "termination": ("always", "'completed', 'interrupted' or 'unstable: ...' (why the run stopped)"),
+    "loading_mode": ("pendulum", "'pendulum' (absent for the two-step procedure)"),
 }
 
 
-def expected_variables(dim: int = 2, *, maps: bool = False, load: str | None = None) -> dict[str, Variable]:
+def expected_variables(dim: int = 2, *, maps: bool = False, load: str | None = None,
+                       pendulum: bool = False) -> dict[str, Variable]:
     """The variables result.nc has: ``dim`` 2 or 3, ``maps`` (3D contact maps written),
-    ``load`` None, "normal_force" or "mean_pressure" (the load control used)."""
+    ``load`` None, "normal_force" or "mean_pressure" (the load control used), ``pendulum``
+    (loading.mode = "pendulum")."""
     keep = {"always"} | ({"3d"} if dim == 3 else set()) | ({"maps"} if maps and dim == 3 else set())
     if load:
         keep |= {load, "load_control"}
+    if pendulum:
+        keep |= {"pendulum"}
     return {n: v for n, v in VARIABLES.items() if v.when in keep}
 
 
-def expected_global_attributes(*, load: str | None = None) -> set[str]:
-    keep = {"always"} | ({load, "load_control"} if load else set())
+def expected_global_attributes(*, load: str | None = None, pendulum: bool = False) -> set[str]:
+    keep = {"always"} | ({load, "load_control"} if load else set()) | ({"pendulum"} if pendulum else set())
     return {n for n, (w, _) in GLOBAL_ATTRIBUTES.items() if w in keep} | \
         {v.name for v in (*PARAMETERS, *EVENT_VARIABLES) if v.when in keep}
 

@@ -159,11 +159,31 @@ class Loading(_Section):
     sliding_velocity: float = 3.0
     ramp_time: float = Field(1e-4, gt=0)
     sliding_time: float = Field(6e-3, ge=0)
+    # mode = "pendulum": the sample on a swinging arm (run/pendulum.py, docs/pendulum.md)
+    mode: Literal["two_step", "pendulum"] = "two_step"
+    arm_length: float = Field(0.63, gt=0)                   # m, pivot to the sample's lowest point
+    arm_mass: float = Field(50.0, ge=0)                     # kg (2D: kg per metre of depth)
+    arm_inertia: float = Field(0.0, ge=0)                   # kg m^2 (2D: per metre of depth); 0 = arm_mass L^2/3
+    arm_center_of_mass: float = Field(0.0, ge=0)            # m from the pivot; 0 = arm_length / 2
+    gravity: float = Field(9.81, ge=0)                      # m/s^2
+    pendulum_interference: float = 1.0e-4                   # m, the arc's lowest point below first touch
+    pendulum_speed: float = Field(3.0, ge=0)                # m/s, free speed of the lowest point at the bottom
+    pendulum_release_angle: float = Field(0.0, ge=0, lt=3.14159)   # rad, released at rest instead; 0 = off
+    pendulum_start_gap: float = Field(5.0e-5, gt=0)         # m, clearance at the start
+    pendulum_start_angle: float = Field(0.0, ge=0, lt=3.14159)     # rad, start at minus this; 0 = from the gap
+    pendulum_time: float = Field(0.0, ge=0)                 # s, duration of the pass; 0 = automatic
 
     @model_validator(mode="after")
     def _one_target(self):
         if self.normal_force > 0 and self.mean_pressure > 0:
             raise ValueError("give normal_force or mean_pressure, not both")
+        if self.mode == "pendulum" and (self.normal_force > 0 or self.mean_pressure > 0):
+            raise ValueError("loading.mode = 'pendulum' sets the load by pendulum_interference (m); normal_force "
+                             "and mean_pressure are targets of the two-step procedure: set them to 0")
+        if self.mode == "pendulum" and self.pendulum_start_angle > 0 and self.pendulum_release_angle > 0 and \
+                self.pendulum_start_angle > self.pendulum_release_angle:
+            raise ValueError(f"pendulum_start_angle = {self.pendulum_start_angle} rad is beyond the release angle "
+                             f"pendulum_release_angle = {self.pendulum_release_angle} rad: the arm never gets there")
         return self
 
 

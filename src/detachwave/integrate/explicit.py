@@ -19,6 +19,7 @@ import numpy as np
 from detachwave.kernels import configure_threading
 from detachwave.kernels import friction as FR
 from detachwave.kernels import h8, q4, step
+from detachwave.kernels import pendulum as PD
 from detachwave.kernels import viscoelastic as VE
 from detachwave.kernels.elements import vis_state
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
@@ -112,7 +113,7 @@ class Explicit:
     """
 
     STATE = ("u", "v", "vn", "clock", "acc", "status", "f_n", "f_t", "e_vd", "vis", "sc_state", "sc_p", "fr_state",
-             "prony")
+             "prony", "arm")
 
     def __init__(self, model, dt: float, prescribed: Prescribed | None = None, contact: ContactSpec | None = None,
                  bulk_viscosity=(0.06, 1.2), damping: float = 0.0, damping_until: float = 0.0,
@@ -149,6 +150,9 @@ class Explicit:
             self.conn, self.geo = h8.pack(mesh.elements, model.B, model.hX, model.volume, model.k_hg, model.length)
         self.set_self_contact(SelfContact.off(dim))
         self.set_prony(np.zeros((3, 0)))
+        self.arm_nodes = np.zeros(0, np.int64)      # the pendulum arm's anchor nodes (none: two-step)
+        self.arm = np.zeros(PD.N_ARM)               # its state (kernels.pendulum R_*)
+        self.apar = np.zeros(PD.N_APAR)             # its parameters (kernels.pendulum Q_*)
 
     @property
     def time(self) -> float:
@@ -177,6 +181,8 @@ class Explicit:
                 continue
             if name == "fr_state" and name not in arrays:       # from before the friction state (coulomb)
                 continue
+            if name == "arm" and name not in arrays and self.arm_nodes.size == 0:   # from before the pendulum
+                continue
             getattr(self, name)[...] = arrays[name]
         self.self_contact.invalidate()
 
@@ -196,6 +202,24 @@ class Explicit:
             raise ValueError("the Prony series runs on the Neo-Hookean law only")
         self._prony_nc = VE.n_components(self.dim, self.ppar)
         self.prony = VE.state(self.model.mesh.n_elements, self._prony_nc, self.ppar.shape[1])
+
+    def set_arm(self, nodes: np.ndarray, apar: np.ndarray, theta: float, omega: float) -> None:
+        """The pendulum arm (:mod:`detachwave.kernels.pendulum`): its anchor ``nodes`` ride on it,
+        ``apar`` its parameters (pivots, I_tot, m g l_c), at angle ``theta`` (rad) turning at
+        ``omega`` (rad/s). Puts the whole body on the arm's rigid motion (u, and v = vn = omega
+        d x / d theta) and books the body's kinetic energy as work the arm did before the start
+        (ALLWK), so that ETOTAL starts at 0. Call it before stepping."""
+        self.arm_nodes = np.ascontiguousarray(nodes, dtype=np.int64)
+        self.apar = np.ascontiguousarray(apar, dtype=float)
+        self.arm[:] = 0.0
+        self.arm[PD.R_THETA] = self.arm[PD.R_THETA_PREV] = theta
+        self.arm[PD.R_OMEGA] = self.arm[PD.R_OMEGA_PREV] = omega
+        X = self.model.mesh.nodes
+        x, rate = PD.rigid_motion(X, self.apar, theta)
+        self.u[...] = x - X
+        self.v[...] = omega * rate
+        self.vn[...] = self.v
+        self.acc[step.A_WK] = 0.5 * float(np.sum(self.model.mass[:, None] * self.v * self.vn))
 
     @property
     def prony_energy_shift(self) -> float:
@@ -222,7 +246,7 @@ class Explicit:
                              self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
                              p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
                              self.status, self.f_n, f_t, self.par, self.acc, self.self_contact.arrays(),
-                             self.fr_state, self.prony, self.ppar)
+                             self.fr_state, self.prony, self.ppar, self.arm_nodes, self.arm, self.apar)
         self.self_contact.after_advance()
         return taken
 

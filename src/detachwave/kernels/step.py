@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from detachwave.kernels import friction as FR
+from detachwave.kernels import pendulum as PD
 from detachwave.kernels import self_contact
 from detachwave.kernels.elements import element_forces, element_forces_scatter, gather
 
@@ -264,7 +265,8 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 @njit(cache=True)
 def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, mass,
             conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
-            pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc, sc, fr, prony, ppar):
+            pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc, sc, fr, prony, ppar,
+            an, arm, apar):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
     (-1 - steps when an element inverts: J <= 0 or NaN).
 
@@ -275,7 +277,9 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
     elements + node gather; the two give bit-identical forces). ``ppar`` (3, nt) the Prony terms
     (g_i, k_i, tau_i) and ``prony`` their state (:mod:`detachwave.kernels.viscoelastic`); nt = 0
     runs the elastic element. ``f_t`` (n_c, dim - 1) and ``fr`` (n_c, kernels.friction.N_STATE)
-    the friction forces and state of the candidates (:func:`contact_with_state`).
+    the friction forces and state of the candidates (:func:`contact_with_state`). ``an`` the anchor
+    nodes of the pendulum arm (:mod:`detachwave.kernels.pendulum`; its state ``arm`` and parameters
+    ``apar``), empty for the two-step procedure (then nothing of the arm runs).
     ``clock`` = [t, dt, dt_prev, step]. On return ``v`` holds v_{n+1/2} of the last step and ``vn``
     v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg/e_vd hold the
     energies at the start of the last step. Inside the loop ``v`` and ``vn`` swap roles every step
@@ -307,8 +311,14 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
             self_contact.store_lists(sc, sc_lists)
             return -1 - taken
         sc_lists = self_contact.apply(X, u, f_int, t, sc, sc_lists, sc_fresh and taken == 0)
+        if an.shape[0] > 0:                         # the pendulum arm: omega_{n+1/2}, theta_{n+1}
+            PD.arm_step(X, u, f_int, f_ext, an, arm, apar, dt, dt_avg)
         vs = predict_and_prescribe(f_int, f_ext, mass, u, v, vn, pn, pd, pscale, pkind, pt0, pt1, par, acc,
                                    t, dt, dt_prev, dt_avg)
+        if an.shape[0] > 0:                         # the anchors ride on the arm
+            wk, wk_ahead = PD.prescribe(X, u, v, vn, mass, an, arm, apar, dt, dt_prev, dt_avg)
+            acc[A_WK] += wk
+            acc[A_WK_AHEAD] += wk_ahead
         if cand.shape[0] > 0:
             contact_with_state(X, u, v, vn, mass, cand, k_pen, par, acc[A_SUB_V], vs, dt, dt_prev, dt_avg,
                                status, f_n, f_t, acc, fr)

@@ -144,6 +144,8 @@ def register(app: typer.Typer) -> None:
              three_d: bool = typer.Option(False, "--3d", help="The 3D hemisphere instead of the 2D half-disk."),
              sound: bool = typer.Option(False, "--sound", help="Slide 50 ms on the coarse mesh and write the "
                                         "squeak: squeak.wav, its JSON and figures (detachwave sound)."),
+             pendulum: bool = typer.Option(False, "--pendulum", help="A pendulum pass of the paper's setup "
+                                           "(0.63 m arm, 3 m/s; configs/pendulum.toml, docs/pendulum.md)."),
              overwrite: bool = typer.Option(True, "--overwrite/--no-overwrite",
                                             help="Replace the folder of an earlier run (never one detachwave did not write)."),
              figure_format: str = format_option(),
@@ -151,9 +153,16 @@ def register(app: typer.Typer) -> None:
         """Run the paper's 2D case (no files needed), write its run folder and a kymograph figure."""
         from detachwave.config.load import load_config
         from detachwave.run.demo import demo_base
+        if sound and pendulum:
+            from detachwave.errors import UserInputError
+            raise UserInputError("demo: give --sound or --pendulum, not both (run 'detachwave sound RESULT.nc' on "
+                                 "the pendulum demo's result.nc for its sound)")
         if sound:       # the squeak: a longer slide on the coarse mesh (detachwave.sound.commands)
             from detachwave.sound.commands import sound_demo_base
             config = load_config(base=sound_demo_base(quick, three_d))
+        elif pendulum:  # the pendulum pass (run/pendulum.py, configs/pendulum.toml)
+            from detachwave.run.demo import pendulum_demo_base
+            config = load_config(base=pendulum_demo_base(quick, three_d))
         else:
             config = load_config(base=demo_base(quick, three_d))
         if dry_run:
@@ -166,6 +175,9 @@ def register(app: typer.Typer) -> None:
             from detachwave.run.quicklook import kymograph_png
             kymograph_png(ds, png, figure_format)
         typer.echo(f"kymograph: {png}")
+        if pendulum:
+            from detachwave.run.pendulum import pass_figure
+            typer.echo(f"pass: {pass_figure(ds, out / 'pendulum_pass', figure_format)}")
         if sound:
             from detachwave.sound.commands import demo_sound
             demo_sound(ds, out, figure_format)

@@ -34,3 +34,26 @@ def demo_base(quick: bool = False, three_d: bool = False) -> dict:
 def demo_base_3d(quick: bool = False) -> dict:
     """Config dict of ``detachwave demo --3d [--quick]``."""
     return demo_base(quick, three_d=True)
+
+
+# the pendulum pass (docs/pendulum.md): the configs shipped in detachwave/configs, coarser when quick
+PENDULUM_QUICK = {"geometry": {"element_size_contact": 2.0e-4}, "output": {"frame_interval": 4.0e-6}}
+PENDULUM_QUICK_3D = {"geometry": {"element_size_contact": 4.0e-4, "element_size_far": 1.5e-3},
+                     "output": {"frame_interval": 4.0e-6, "kymograph_spacing": 4.0e-4}}
+
+
+def pendulum_config_path(three_d: bool = False):
+    """The shipped config of ``detachwave demo --pendulum [--3d]`` (package data)."""
+    from importlib import resources
+    return resources.files("detachwave.configs") / ("pendulum_3d.toml" if three_d else "pendulum.toml")
+
+
+def pendulum_demo_base(quick: bool = False, three_d: bool = False) -> dict:
+    """Config dict of ``detachwave demo --pendulum [--3d] [--quick]``: the shipped config's tables,
+    with the quick mesh when ``quick``."""
+    from detachwave.config.load import tomllib
+    base = tomllib.loads(pendulum_config_path(three_d).read_text())
+    if quick:
+        for section, values in (PENDULUM_QUICK_3D if three_d else PENDULUM_QUICK).items():
+            base.setdefault(section, {}).update(values)
+    return base

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from detachwave.kernels import pendulum as PD
 from detachwave.kernels.step import A_FN, A_FT, A_FTY, A_SUB_X
 from detachwave.kernels.surface import sample_line, surface_sums
 
@@ -60,6 +61,18 @@ def band_weights(nodes: np.ndarray, surface: np.ndarray, faces: np.ndarray, half
     return w
 
 
+def pendulum_scalars(setup) -> dict:
+    """The arm's record of one frame (loading.mode = "pendulum"): angle, angular velocity (at the
+    frame's time: omega_{n+1/2} + alpha_n dt / 2), the sample's speed L omega, the arm's energy at
+    t_n (:func:`~detachwave.kernels.pendulum.arm_energy`, the energies' time) and the substrate's
+    displacement relative to the sample since the start (m)."""
+    ig, arm = setup.integrator, setup.arm
+    omega = float(ig.arm[PD.R_OMEGA] + 0.5 * ig.dt * ig.arm[PD.R_ALPHA]) if ig.steps else float(ig.arm[PD.R_OMEGA])
+    return dict(arm_angle=float(ig.arm[PD.R_THETA]), arm_angular_velocity=omega, sample_speed=arm.length * omega,
+                arm_energy=PD.arm_energy(ig.arm, arm.inertia_arm, arm.gravity_moment),
+                substrate_displacement=arm.substrate_displacement(float(ig.arm[PD.R_THETA])))
+
+
 class FrameSampler:
     """Fills one frame's record from a :class:`~detachwave.run.setup.Setup` (buffers reused).
 
@@ -98,18 +111,24 @@ class FrameSampler:
     def __call__(self) -> dict:
         s, ig = self.setup, self.setup.integrator
         X, body = s.mesh.nodes, s.body
-        length, scratch = self._line(X, ig.u, ig.status)
+        u = ig.u
+        if s.arm is not None:       # the pendulum: the kymograph in the sample-following frame (run/pendulum.py)
+            u = ig.u.copy()
+            u[:, 0] -= s.arm.frame_shift(float(ig.arm[PD.R_THETA]))
+        length, scratch = self._line(X, u, ig.status)
         scalars = ig.energies()
         scalars.update(
             contact_length=length,
             normal_force=float(ig.acc[A_FN]),
             tangential_force=float(ig.acc[A_FT]),
             substrate_displacement=float(ig.acc[A_SUB_X]),
-            tracked_ux=float(ig.u[body.tracked, 0]),
+            tracked_ux=float(u[body.tracked, 0]),
             tracked_uy=float(ig.u[body.tracked, 1]),
             tracked_status=float(ig.status[self.tracked_k]),
             scratch_contact=scratch,
         )
+        if s.arm is not None:
+            scalars.update(pendulum_scalars(s))
         if self.dim == 3:
             area, scalars["scratch_contact"] = surface_sums(X, ig.u, ig.status, body.contact, body.contact_faces,
                                                             self.scratch_weights, self.tol)

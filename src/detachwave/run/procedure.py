@@ -45,6 +45,16 @@ def provenance(setup: Setup) -> dict:
     mesh damping's stiffness_damping_time, s)."""
     c, mat = setup.config, setup.model.material
     ws = mat.wave_speeds()
+    if setup.arm is not None:       # the pendulum (run/pendulum.py): its parameters; the free arm's speed as V
+        from detachwave.run.pendulum import provenance as arm_provenance
+        c = c.model_copy(update={"loading": c.loading.model_copy(
+            update={"sliding_velocity": setup.arm.omega_bottom * setup.arm.length})})
+        return {**_provenance(setup, c, mat, ws), **arm_provenance(setup.arm), "loading_mode": "pendulum",
+                "config": to_toml(setup.config)}
+    return _provenance(setup, c, mat, ws)
+
+
+def _provenance(setup: Setup, c, mat, ws) -> dict:
     return dict(
         shear_wave_speed=ws.shear, longitudinal_wave_speed=ws.longitudinal, rayleigh_wave_speed=ws.rayleigh,
         youngs_modulus=mat.youngs_modulus, poisson_ratio=mat.poisson_ratio,
@@ -118,12 +128,13 @@ class Run:
                 self.fields.entries = list(state["field_entries"])
                 self.next_field = state["next_field"]
             self.recorder = Recorder(path, setup.grid, {}, setup.config.output.flush_frames,
-                                     dim=setup.body.dim, resume_frames=state["n_frames"])
+                                     dim=setup.body.dim, resume_frames=state["n_frames"],
+                                     pendulum=setup.arm is not None)
             self.resumed = True
         else:
             (self.out_dir / "config.toml").write_text(to_toml(setup.config))
             self.recorder = Recorder(path, setup.grid, provenance(setup), setup.config.output.flush_frames,
-                                     dim=setup.body.dim)
+                                     dim=setup.body.dim, pendulum=setup.arm is not None)
         self.maps, self.next_map = None, 0.0
         o = setup.config.output
         if setup.body.dim == 3 and o.contact_map_interval > 0:       # 3D: the contact maps for movies

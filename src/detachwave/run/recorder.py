@@ -36,15 +36,18 @@ class Recorder:
         2 or 3: the units of forces and energies (N m-1 and J m-1 in 2D, N and J in 3D).
     resume_frames : int, optional
         Reopen an existing file holding this many frames (``--resume``) instead of creating it.
+    pendulum : bool
+        loading.mode = "pendulum": the arm's time series too.
     """
 
     def __init__(self, path: Path, x: np.ndarray, attrs: dict, flush_frames: int = 200,
-                 dim: int = 2, resume_frames: int | None = None):
+                 dim: int = 2, resume_frames: int | None = None, pendulum: bool = False):
         self.path = Path(path)
         self.x = np.asarray(x, dtype=np.float64)
         self.flush_frames = int(flush_frames)
         self.dim = dim
-        self.scalars = [v.name for v in C.TIME_SERIES if v.when == "always" or (dim == 3 and v.when == "3d")]
+        self.scalars = [v.name for v in C.TIME_SERIES if v.when == "always" or (dim == 3 and v.when == "3d")
+                        or (pendulum and v.when == "pendulum")]
         self.rows: list[tuple[float, dict, np.ndarray, np.ndarray, np.ndarray]] = []
         if resume_frames is None:
             self.n_written = 0

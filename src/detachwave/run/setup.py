@@ -43,6 +43,7 @@ class Setup:
     penalty_step: float         # s, stable step with the penalty springs (substrate, self-contact; inf for none)
     stiffness_damping_time: float   # s, t_d of the Kelvin-Voigt mesh damping (mesh_damping_ratio x L_min / c_p)
     quality: dict
+    arm: object = None          # loading.mode = "pendulum": the arm (run/pendulum.py Arm), else None
 
     @property
     def mesh(self) -> Mesh:
@@ -66,6 +67,9 @@ def material_of(config: Config) -> NeoHookean:
 
 def schedule_of(config: Config) -> Schedule:
     ld = config.loading
+    if ld.mode == "pendulum":       # first touch (twice) and the end, from the config alone (run/pendulum.py)
+        from detachwave.run.pendulum import schedule_times
+        return Schedule(*schedule_times(config))
     slide_start = ld.indentation_time + ld.hold_time
     end = slide_start + (ld.ramp_time + ld.sliding_time if ld.sliding_velocity != 0 else 0.0)
     return Schedule(ld.indentation_time, slide_start, end)
@@ -154,23 +158,36 @@ def build(config: Config, body: Body | None = None) -> Setup:
     material = material_of(config)
     ld, sv = config.loading, config.solver
     model = build_model(body.mesh, material, sv.hourglass_stiffness)
-    sched = schedule_of(config)
-    presc = indentation(body, ld.indentation_depth, ld.indentation_time)
-    contact = contact_spec(config, material, body.contact, body.tributary(), sched,
-                           contact_element_size(body) if body.kind == "mesh" else None)
+    arm = None
+    if ld.mode == "pendulum":       # the anchors ride on the arm; the glass stays still (run/pendulum.py)
+        from detachwave.run.pendulum import build_arm
+        arm = build_arm(config, body, model.mass)
+        sched = Schedule(arm.t_touch if np.isfinite(arm.t_touch) else 0.0,
+                         arm.t_touch if np.isfinite(arm.t_touch) else 0.0, arm.t_end)
+        presc = Prescribed.empty()
+        config_still = config.model_copy(update={"loading": ld.model_copy(update={"sliding_velocity": 0.0})})
+        contact = contact_spec(config_still, material, body.contact, body.tributary(), sched,
+                               contact_element_size(body) if body.kind == "mesh" else None)
+    else:
+        sched = schedule_of(config)
+        presc = indentation(body, ld.indentation_depth, ld.indentation_time)
+        contact = contact_spec(config, material, body.contact, body.tributary(), sched,
+                           contact_element_size(body) if body.kind == "mesh" else None)   # measured on a user's mesh
     damping_time, stable, penalty_step = stable_steps(config, model, contact)
     self_contact, penalty_step = self_contact_of(config, body, model, stable, penalty_step)
     dt = time_step(config, stable, penalty_step, model.dilatational_speed)
     integrator = Explicit(model, dt, presc, contact,
                           bulk_viscosity=(sv.bulk_viscosity_linear, sv.bulk_viscosity_quadratic),
-                          damping=ld.indentation_damping, damping_until=sched.slide_start,
-                          stiffness_damping_time=damping_time)
+                          damping=ld.indentation_damping if arm is None else 0.0,    # none on a swinging body
+                          damping_until=sched.slide_start, stiffness_damping_time=damping_time)
     integrator.set_self_contact(self_contact)
     # the springs' frequency bound (1/s^2) of the step with all penalty springs: the re-evaluated step
     # 2 / sqrt((2 / dt_el(x))^2 + omega2) (Explicit.current_stable_step) equals min(stable, penalty_step) on X
     integrator.omega2_springs = max(0.0, (2.0 / min(stable, penalty_step)) ** 2 - (2.0 / stable) ** 2)
     integrator.set_prony(prony_parameters(config.material.prony_g, config.material.prony_tau,
                                            config.material.prony_k))   # kernels/viscoelastic.py
+    if arm is not None:
+        integrator.set_arm(body.anchor, arm.apar, arm.theta_start, arm.omega_start)
     return Setup(config=config, body=body, model=model, integrator=integrator, schedule=sched,
                  grid=kymograph_grid(body, config.output.kymograph_spacing), stable_step=stable,
-                 penalty_step=penalty_step, stiffness_damping_time=damping_time, quality=quality)
+                 penalty_step=penalty_step, stiffness_damping_time=damping_time, quality=quality, arm=arm)
