@@ -123,3 +123,92 @@ def test_short_run_on_the_full_hemisphere(tmp_path):
     assert float(ds.contact.isel(time=-1).sel(x=0.0, method="nearest")) == 1.0
     assert float(ds.normal_force[-1]) > 0
     assert abs(float(ds.ETOTAL[-1])) < 0.01 * float(ds.ALLWK[-1])
+
+
+# ---------------------------------------------------------------- Hertz on the full hemisphere
+def hertz_gap_3d(r, a, R):
+    """Hertz (sphere of radius R on a rigid flat) separation outside the contact, r > a (m):
+    r^2 / (2R) - a^2 / R + u_z(r), u_z the surface displacement of the Hertz pressure
+    (Johnson, Contact Mechanics, eq. 3.42b, with p0 = 2 a E* / (pi R))."""
+    return (r * r / (2 * R) - a * a / R
+            + ((2 * a * a - r * r) * np.arcsin(a / r) + a * np.sqrt(r * r - a * a)) / (np.pi * R))
+
+
+@pytest.mark.slow
+def test_hertz_contact_radius_full_hemisphere():
+    """Frictionless quasi-static indentation of the full hemisphere by 0.3 mm (a/R ~ 0.13),
+    damped hold: the contact radius against Hertz's a = (3 F R / (4 E*))^(1/3) from the load
+    (E* = E / (1 - nu^2)). Mesh: h = 0.6 mm over the 6 mm fine square, graded to 3 mm: 16,500
+    hexes, ~4 elements across a (the cap test's 0.15 mm over the default 10.8 mm zone would be
+    486k hexes on the full body). The cheapest of the ladder in docs/bodies.md (section 3).
+
+    a is measured from the surface outside the contact, as in 2D (tests/core/test_full_half_disk):
+    every open bottom node of the first ring (r < r_last + 1.5 h) gives the a for which Hertz's
+    separation there equals its height; their median is within 2 % of Hertz (measured +1.36 %;
+    +0.42 % to +0.99 % at h = 0.2-0.5 mm). The last contact node lies within h/2 of a (measured
+    +156 um). The contact area of the raw node status (faces weighted by their corners in contact)
+    (``contact_area`` with output.contact_tolerance = 0) reads a larger radius, by 0.3-0.5 h at
+    every mesh of the ladder (+11 % here, +3.8 % at h = 0.2 mm): it converges as O(h) and would
+    need a / h ~ 25 for 2 %; not asserted.
+    sqrt(R d) from the top's depth is no truth for this body: the clamped flat face at 20 mm makes
+    it stiffer than Hertz's half-space, a_Hertz(F) is 2.6 % above sqrt(R d). The flat face's
+    vertical reaction (time average over the last 0.2 ms, every step) equals the contact load
+    within 3 % (measured -1.4 %): the hold's mass damping makes the settling overdamped and the
+    body is still moving at the end of the hold (dP_z/dt = +2.2 % of F). With the body's momentum
+    booked, F - reaction - alpha P_z - dP_z/dt is within 1 % of F as in the 2D reaction test
+    (measured -0.64 %; the rest was not traced).
+    Measured: the test 10 s (numba cache warm) on a shared, loaded core, 2026-12-18."""
+    from scipy.integrate import trapezoid
+    from scipy.optimize import brentq
+
+    from detachwave.config.load import load_config
+    from detachwave.kernels.step import A_FN
+    from detachwave.run.setup import build
+
+    h = 6e-4
+    cfg = load_config(base={
+        "geometry": {"kind": "hemisphere", "element_size_contact": h, "element_size_far": 3e-3,
+                     "fine_zone_width": 0.006},
+        "contact": {"static_friction": 0.0, "kinetic_friction": 0.0},
+        "loading": {"indentation_depth": 0.3e-3, "indentation_time": 2e-3, "hold_time": 1.5e-3,
+                    "sliding_velocity": 0.0},
+    })
+    setup = build(cfg)
+    assert setup.mesh.elements.shape[0] == 16500
+    ig, top = setup.integrator, setup.mesh.boundary("top")
+    ig.advance_to(setup.schedule.end - 2e-4)
+    mass = setup.model.mass
+    t, fn, reaction, momentum = [], [], [], []
+    while ig.time < setup.schedule.end:                      # the last 0.2 ms, every step
+        ig.advance_to(setup.schedule.end, max_steps=1)       # one step
+        t.append(ig.time)
+        fn.append(ig.acc[A_FN])
+        reaction.append(-np.sum(ig.f_int[top, 2]))           # the support's force on the flat face
+        momentum.append(np.sum(mass * ig.v[:, 2]))           # P_z, N s (the top's nodes are at rest)
+    t, fn, reaction, momentum = (np.array(v) for v in (t, fn, reaction, momentum))
+    assert np.all(np.diff(t) > 0) and t.size > 50
+    mean = lambda y: trapezoid(y, t) / (t[-1] - t[0])       # noqa: E731  time average over the window
+    F, R = float(mean(fn)), cfg.geometry.radius
+    a_hertz = (3 * F * R / (4 * setup.model.material.plane_strain_modulus)) ** (1 / 3)
+
+    b = setup.bottom
+    x = setup.mesh.nodes[b] + ig.u[b]
+    r, z, on = np.hypot(x[:, 0], x[:, 1]), x[:, 2], ig.status > 0
+    r_last = r[on].max()
+    ring = (~on) & (r < r_last + 1.5 * h)
+    a_nodes = np.array([brentq(lambda a: hertz_gap_3d(rk, a, R) - zk, 0.3 * rk, rk * (1 - 1e-12))
+                        for rk, zk in zip(r[ring], z[ring])])
+    assert a_nodes.size >= 32                                # the whole first ring, all round
+    assert np.median(a_nodes) == pytest.approx(a_hertz, rel=0.02)
+    assert abs(r_last - a_hertz) < 0.5 * h
+    # the body's vertical momentum balance, dP/dt = F - reaction - alpha P (alpha: the hold's
+    # mass-proportional damping): the hold ends before the overdamped settling does
+    alpha = cfg.loading.indentation_damping
+    dpdt = (momentum[-1] - momentum[0]) / (t[-1] - t[0])
+    residual = F - mean(reaction) - alpha * mean(momentum) - dpdt
+    print(f"F {F:.5g} N, a_hertz {a_hertz * 1e3:.4f} mm, a_gap {np.median(a_nodes) * 1e3:.4f} mm "
+          f"({a_nodes.size} nodes), r_last {r_last * 1e3:.4f} mm, "
+          f"reaction {mean(reaction):.5g} N, alpha P {alpha * mean(momentum):.4g} N, dP/dt {dpdt:.4g} N, "
+          f"residual {residual / F:.2e} F")
+    assert mean(reaction) == pytest.approx(F, rel=0.03)
+    assert abs(residual) < 0.01 * F
