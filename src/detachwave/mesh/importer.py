@@ -204,9 +204,9 @@ def from_geometry(geometry, mesh=None) -> ImportedMesh:
     if not 0.5 * r.contact_element_size <= h <= 2.0 * r.contact_element_size_median:
         warnings.warn(f"geometry.element_size_contact = {h:.4g} m but the contact edges of {r.source} are "
                       f"{r.contact_element_size:.4g} m (shortest) to {r.contact_element_size_median:.4g} m (median); "
-                      "the contact tolerance (output.contact_tolerance, older configs) and the cost estimate's "
-                      "defaults use geometry.element_size_contact (the penalty stiffness uses the measured "
-                      "shortest contact edge): set it to the mesh's shortest contact edge", stacklevel=2)
+                      "settings relative to the mesh size (output.contact_tolerance, older configs) use "
+                      "geometry.element_size_contact (the penalty stiffness and the cost estimate measure the "
+                      "mesh): set it to the mesh's shortest contact edge", stacklevel=2)
     return imported
 
 
