@@ -172,3 +172,32 @@ def test_pass_in_3d_closes_the_arm_energy_balance(tmp_path):
     taken = g["ALLFD"][-1] + g["ALLVD"][-1] + g["ALLIE"][-1] + (g["ALLKE"][-1] - g["ALLKE"][0])
     assert loss > 0.02 * g["arm_energy"][0]
     assert taken == pytest.approx(loss, rel=0.01)
+
+
+def test_shipped_demo_configs_and_the_estimate():
+    """configs/pendulum*.toml are pendulum passes of the paper's arm; the cost estimate's schedule
+    (the touch of an ideal circle of geometry.radius) agrees with the run's (bisection on the mesh)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from detachwave.run.demo import pendulum_demo_base
+    from detachwave.run.setup import build, schedule_of
+    for three_d in (False, True):
+        config = dw.load_config(base=pendulum_demo_base(quick=True, three_d=three_d))
+        assert config.loading.mode == "pendulum" and config.loading.arm_length == 0.63
+        assert config.geometry.dimension == (3 if three_d else 2)
+    config = dw.load_config(base=pendulum_demo_base(quick=True))
+    setup = build(config)
+    estimated = schedule_of(config)
+    assert estimated.end == pytest.approx(setup.schedule.end, rel=0.01)
+    assert estimated.slide_start == pytest.approx(setup.schedule.slide_start, rel=0.05)
+    # the touch angle of the mesh against the ideal circle's: (L - R)(1 - cos theta) = d
+    L, R, d = 0.63, config.geometry.radius, config.loading.pendulum_interference
+    assert setup.arm.theta_touch == pytest.approx(-math.acos(1 - d / (L - R)), rel=0.02)
+    exe = Path(sys.executable).with_name("detachwave")
+    if exe.exists():
+        out = subprocess.run([str(exe), "demo", "--pendulum", "--quick", "--dry-run"], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode == 0, out.stderr
+        assert "Q4 elements" in out.stdout
