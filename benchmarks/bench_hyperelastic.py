@@ -1,5 +1,5 @@
 """Cost of the Mooney-Rivlin and Yeoh stress against the Neo-Hookean one, and their share of an
-element pass and a step: `python benchmarks/bench_hyperelastic.py [--json] [--quick]`; with `--accuracy` the
+element pass and a step: `python benchmarks/bench_hyperelastic.py [--json] [--quick] [--repeats N]`; with `--accuracy` the
 laws' max relative errors against the independent truths of tests/core/test_hyperelastic.py.
 
 Stress alone: a tight, vectorizable loop over N points (structure of arrays, as the element
@@ -235,9 +235,10 @@ def _element_cases(n2: int, n3: int, steps: int):
     return cases, sizes
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False, repeats: int | None = None) -> dict:
     numba.set_num_threads(1)
-    n, reps, steps, repeats = (4096, 200, 10, 5) if quick else (4096, 1000, 40, 11)
+    n, reps, steps, default = (4096, 200, 10, 5) if quick else (4096, 1000, 40, 11)
+    repeats = repeats or default
     stress = _stress_cases(n, reps)
     elems, sizes = _element_cases(40_000, 27_000, steps)
     per = {k: n * reps for k in stress}
@@ -386,7 +387,8 @@ def main(argv) -> None:
         for k, v in accuracy().items():
             print(f"  {k:66s} {v:.3g}")
         return
-    res = run(quick="--quick" in argv)
+    repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else None
+    res = run(quick="--quick" in argv, repeats=repeats)
     if "--json" in argv:
         print(json.dumps(res, indent=2))
         return
