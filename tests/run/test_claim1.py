@@ -18,7 +18,7 @@ def stick_slip(tmp_path_factory):
 
 
 def test_most_slip_of_the_bottom_point_comes_with_detachment(stick_slip):
-    # measured 8-10 % in contact at the defaults (docs/regime-map.md: 1.9-37 % over the map)
+    # measured 8-10 % in contact at the defaults (docs/regime-map.md: 0.2-95 % over the map)
     assert stick_slip.fraction_in_contact < 0.5
 
 

@@ -22,6 +22,7 @@ from detachwave.kernels import h8, q4, step
 from detachwave.kernels import pendulum as PD
 from detachwave.kernels import viscoelastic as VE
 from detachwave.kernels.elements import vis_state
+from detachwave.kernels.hyperelastic import NEO_HOOKEAN
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
 from detachwave.material.hyperelastic import kernel_law
 from detachwave.kernels.surface import energy_sums
@@ -233,6 +234,13 @@ class Explicit:
         """Penalty potential of the self-contact at t_n (J/m in 2D, J in 3D), included in ALLIE."""
         return float(self.sc_state[S_ENERGY])
 
+    def rubber_coefficients(self):
+        """None for the Neo-Hookean law (the step loop then compiles its element code only), else the
+        law's (C10, C01, C20, C30) (Pa) from ``par``."""
+        if int(self.par[step.P_MAT_LAW]) == NEO_HOOKEAN:
+            return None
+        return tuple(float(self.par[i]) for i in (step.P_C10, step.P_C01, step.P_C20, step.P_C30))
+
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element
         inverted in step -(r + 1) of this call)."""
@@ -246,7 +254,8 @@ class Explicit:
                              self.e_strain, self.e_hg, self.e_vd, m.node_ptr, m.node_slot,
                              p.node, p.dof, p.scale, p.kind, p.t0, p.t1, self.contact.nodes, self.k_pen,
                              self.status, self.f_n, f_t, self.par, self.acc, self.self_contact.arrays(),
-                             self.fr_state, self.prony, self.ppar, self.arm_nodes, self.arm, self.apar)
+                             self.fr_state, self.prony, self.ppar, self.arm_nodes, self.arm, self.apar,
+                             self.rubber_coefficients())
         self.self_contact.after_advance()
         return taken
 

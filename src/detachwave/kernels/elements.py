@@ -116,10 +116,13 @@ def _compute_law(dim, law, n, nod, geo, mat, vis, out):
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _compute(dim, law, n, nod, geo, mat, vis, out):
+def _compute(dim, law, cm, n, nod, geo, mat, vis, out):
     """The elastic element arithmetic of a block: :func:`_compute_law` with the law as a literal
-    (one SIMD loop per law)."""
-    if law == MOONEY_RIVLIN:
+    (one SIMD loop per law). ``cm`` None (Neo-Hookean) is a type, so numba prunes the other laws'
+    branches before compiling: a Neo-Hookean run compiles the Neo-Hookean loop only."""
+    if cm is None:
+        _compute_law(dim, NEO_HOOKEAN, n, nod, geo, mat, vis, out)
+    elif law == MOONEY_RIVLIN:
         _compute_law(dim, MOONEY_RIVLIN, n, nod, geo, mat, vis, out)
     elif law == YEOH:
         _compute_law(dim, YEOH, n, nod, geo, mat, vis, out)
@@ -175,9 +178,12 @@ def _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf):
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _redo_exact(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf):
+def _redo_exact(dim, prony, law, cm, n, nod, geo, mat, vis, out, pa, cf):
     """:func:`_redo_exact_law` with the Neo-Hookean law as a literal (the element code, and so its
-    rounding, that of the Neo-Hookean element alone), the other laws at run time (scalar code)."""
+    rounding, that of the Neo-Hookean element alone), the other laws at run time (scalar code);
+    ``cm`` None: Neo-Hookean only (the other laws pruned, as in :func:`_compute`)."""
+    if cm is None:
+        return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
     if law == NEO_HOOKEAN or prony:
         return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
     return _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf)
@@ -210,7 +216,7 @@ def _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg,
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
+def element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
                   nod, out, st, ppar, coef, sums, pa):
     """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into the rows
     0 .. nf-1 of ``out`` and the per-element results out (:func:`_results`); with Prony terms
@@ -218,7 +224,8 @@ def element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, 
     :func:`detachwave.kernels.viscoelastic.coefficients`) the state ``st`` is updated to this step
     and, at energy steps, its energy shift. ``nod``, ``out``, ``pa`` are scratch (:func:`_scratch`);
     ``mat`` = (mu, K, rho, cd, b1, b2, stiffness_damping_time, C10, C01, C20, C30), ``law`` the
-    elastic law (read without Prony terms only). Returns (elements in the block, elements
+    elastic law (read without Prony terms only), ``cm`` None for Neo-Hookean (the other laws'
+    code is then not compiled) or its coefficients. Returns (elements in the block, elements
     with det F <= 0 or NaN, the block's booked work)."""
     dim = u.shape[1]
     n_geo, n_vis, nd = (q4.N_GEO, q4.N_VIS, q4.ND_PR) if dim == 2 else (h8.N_GEO, h8.N_VIS, h8.ND_PR)
@@ -235,7 +242,7 @@ def element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, 
         gather_nodes(e0, n, u, v, conn, nod, geo_next, 8, 3, h8.PF_GEO)
     nc = nr = 0
     if nt == 0:
-        _compute(dim, law, n, nod, geo_c, mat, vis_c, out)
+        _compute(dim, law, cm, n, nod, geo_c, mat, vis_c, out)
         cf = (0.0, 0.0)
         st_c = st
     else:
@@ -252,7 +259,7 @@ def element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, 
             bad += 1
     inverted = 0
     if bad > 0:
-        inverted = _redo_exact(dim, nt > 0, law, n, nod, geo_c, mat, vis_c, out, pa, cf)
+        inverted = _redo_exact(dim, nt > 0, law, cm, n, nod, geo_c, mat, vis_c, out, pa, cf)
     work = _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg, e_vd)
     if nt > 0:
         ve.update_state(n, st_c, nc, nd, coef, out, nf + 5 + n_vis)
@@ -321,7 +328,7 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_ti
     for r in prange(runs):
         nod, out, pa = _scratch(dim, ppar.shape[1] > 0)
         for c in range(r * nb // runs, (r + 1) * nb // runs):
-            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain,
+            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain,
                                        e_hg, e_vd, nod, out, st, ppar, coef, sums, pa)
             bad_r[r] += bad
             work_c[c] = wb
@@ -350,7 +357,7 @@ def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_da
     work = 0.0
     inverted = 0
     for c in range(n_blocks(ne)):
-        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, dt, with_energy, vis, J_el, e_strain, e_hg,
+        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain, e_hg,
                                    e_vd, nod, out, st, ppar, coef, sums, pa)
         inverted += bad
         work += wb

@@ -266,7 +266,7 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, mass,
             conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc, sc, fr, prony, ppar,
-            an, arm, apar):
+            an, arm, apar, cm=None):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
     (-1 - steps when an element inverts: J <= 0 or NaN).
 
@@ -290,7 +290,7 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
     sc_lists, sc_fresh = self_contact.load_lists(sc)   # self-contact candidates of the last call
     mu, bulk, rho, cd, b1, b2 = par[P_MU], par[P_BULK], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
     stiffness_damping_time = par[P_STIFFNESS_DAMPING_TIME]
-    law, cm = int(par[P_MAT_LAW]), (par[P_C10], par[P_C01], par[P_C20], par[P_C30])
+    law = int(par[P_MAT_LAW])           # cm: None (Neo-Hookean: only its element code compiled) or (C10, C01, C20, C30)
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
         dt_avg = 0.5 * (dt + dt_prev)
