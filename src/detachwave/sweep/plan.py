@@ -141,12 +141,16 @@ def _check_top(data: dict, source: str) -> tuple[str, int]:
     return mode, replicates
 
 
+NOT_SWEEPS = ("reproduce_", "pendulum")
+
+
 def packaged_specs() -> list[str]:
-    """Names of the sweep files shipped in ``detachwave/configs`` (the reproduction study's
-    presets, ``reproduce_*.toml``, are no sweep files: :mod:`detachwave.sweep.reproduce`)."""
+    """Names of the sweep files shipped in ``detachwave/configs``; the files named
+    :data:`NOT_SWEEPS` are not sweep files: the reproduction study's presets (``reproduce_*.toml``,
+    :mod:`detachwave.sweep.reproduce`) and the pendulum demo's run configs (``pendulum*.toml``)."""
     from importlib import resources
     return sorted(p.name for p in resources.files("detachwave.configs").iterdir()
-                  if p.name.endswith(".toml") and not p.name.startswith("reproduce_"))
+                  if p.name.endswith(".toml") and not p.name.startswith(NOT_SWEEPS))
 
 
 def resolve_spec_path(path: str | Path) -> Path:
