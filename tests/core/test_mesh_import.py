@@ -312,17 +312,11 @@ def indentation(config):
     """Frictionless indentation by 0.1 mm, damped hold (as tests/core/test_full_half_disk.py):
     (P' (N/m, the contact load averaged over the last 0.2 ms), Hertz b from P', b from the gap of
     the first open node (m), the displacements at the end)."""
-    from detachwave.kernels import step as K
     from detachwave.run.setup import build
-    from hertz_fit import half_widths
+    from hertz_fit import half_widths, settled_load
     setup = build(config)
     ig = setup.integrator
-    ig.advance_to(setup.schedule.end - 2e-4)
-    fn = []
-    for _ in range(10):
-        ig.advance_to(ig.time + 2e-5)
-        fn.append(ig.acc[K.A_FN])
-    P = float(np.mean(fn))
+    P = settled_load(setup)
     b_hertz, b_gap, _ = half_widths(setup, P)
     return P, b_hertz, b_gap, ig.u.copy()
 

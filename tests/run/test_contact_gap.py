@@ -149,12 +149,6 @@ def test_an_old_config_with_contact_tolerance_still_loads(tmp_path):
     assert config.output.contact_tolerance is None and config.output.contact_threshold(1e-4) == 3e-7
 
 
-def hertz_gap(x, b, R):
-    """Hertz (2D, rigid flat) separation outside the contact |x| > b (m)."""
-    r = x / b
-    return b * b / (2 * R) * (r * np.sqrt(r * r - 1) - np.log(r + np.sqrt(r * r - 1)))
-
-
 def test_hertz_half_width_from_the_contact_measure():
     """The demo's full half-disk at its defaults (h = 0.1 mm, indentation 1 mm), frictionless, at
     the end of the hold: the contact measure's half-width, contact_length / 2, within 2 % of Hertz.
@@ -168,18 +162,12 @@ def test_hertz_half_width_from_the_contact_measure():
     -1.2 % and -0.9 %: it converges). The older measure (gaps below 0.05 h) would add ~3 %.
     ~10 s."""
     from scipy.optimize import brentq
-    from detachwave.kernels import step as K
+    from hertz_fit import hertz_gap, settled_load
     config = dw.load_config(overrides=["loading.sliding_velocity=0", "contact.static_friction=0",
                                        "contact.kinetic_friction=0", "output.frame_interval=1e-5"])
     assert config.output.contact_gap == TIR_DEPTH and config.geometry.element_size_contact == 1e-4
     setup = build(config)
-    ig = setup.integrator
-    ig.advance_to(setup.schedule.end - 2e-4)
-    fn = []
-    for _ in range(10):
-        ig.advance_to(ig.time + 2e-5)
-        fn.append(ig.acc[K.A_FN])
-    R, P = config.geometry.radius, float(np.mean(fn))
+    R, P = config.geometry.radius, settled_load(setup)
     b = np.sqrt(4 * P * R / (np.pi * setup.model.material.plane_strain_modulus))
     b_d = brentq(lambda x: hertz_gap(x, b, R) - config.output.contact_gap, b * (1 + 1e-12), 2 * b)
     assert 1.0 < b_d / b < 1.01

@@ -1,5 +1,6 @@
-"""The 2D Hertz half-width of an indented body, measured two ways (shared by the Hertz tests of
-the cap and of the full half-disk)."""
+"""The 2D Hertz half-width of an indented body, measured two ways, and the settled contact load
+(shared by the Hertz tests of the cap, the full half-disk, the imported mesh and the contact
+measure)."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,6 +11,19 @@ def hertz_gap(x, b, R):
     """Hertz (2D, rigid flat) separation outside the contact |x| > b (m)."""
     r = x / b
     return b * b / (2 * R) * (r * np.sqrt(r * r - 1) - np.log(r + np.sqrt(r * r - 1)))
+
+
+def settled_load(setup):
+    """Step to 0.2 ms before the end of the schedule, then average the contact load P' (N/m) over
+    those last 0.2 ms (10 samples); the integrator is left at the end."""
+    from detachwave.kernels import step as K
+    ig = setup.integrator
+    ig.advance_to(setup.schedule.end - 2e-4)
+    fn = []
+    for _ in range(10):
+        ig.advance_to(ig.time + 2e-5)
+        fn.append(ig.acc[K.A_FN])
+    return float(np.mean(fn))
 
 
 def half_widths(setup, P):
