@@ -14,7 +14,7 @@ b = F F^T from F, calls the stress and stores the in-plane Kirchhoff stress and 
 as the module docstring of detachwave.kernels.hyperelastic asks of the element kernels).
 
 Element pass and full step, per law (the laws wired into the kernels): the package's serial
-element pass (kernels.elements.element_forces_scatter, with the law's number and C's) and the full
+element pass (kernels.elements.element_forces_scatter, with the law's coefficients, elements.law_coefficients) and the full
 serial step of the integrator (forces, predictor, energy bookkeeping; Explicit.advance_to, the law
 from the model's material) over a block mesh of about 40k Q4 and 27k H8 elements at a small random
 deformation (|H| ~ 0.03, J - 1 ~ 1e-2: the SIMD path), for the Neo-Hookean law and for
@@ -199,7 +199,6 @@ def _element_cases(n2: int, n3: int, steps: int):
     from detachwave.integrate.explicit import Explicit
     from detachwave.kernels import elements
     from detachwave.material import NeoHookean
-    from detachwave.material.hyperelastic import kernel_law
     from detachwave.mesh.generate import block
     from detachwave.mesh.generate3d import block3d
     from detachwave.model import build_model
@@ -220,11 +219,10 @@ def _element_cases(n2: int, n3: int, steps: int):
             ig.u[:] = 0.02e-3 * rng.standard_normal(ig.u.shape)       # |H| ~ 0.03: J - 1 ~ 1e-2
             ig.v[:] = 0.01 * rng.standard_normal(ig.v.shape)
             ig.vn[:] = ig.v
-            law, cm = kernel_law(mat)
             cd = mat.wave_speeds().longitudinal
             args = (ig.u, ig.v, ig.conn, ig.geo, mat.shear_modulus, mat.bulk_modulus, mat.density, cd, 0.06, 1.2,
                     0.0, ig.dt, False, ig.f_int, ig.vis, ig.J_el, ig.e_strain, ig.e_hg, ig.e_vd, ig.prony, ig.ppar,
-                    ig.dt, law, np.array(cm[:4]))
+                    ig.dt, ig.rubber_coefficients())
 
             def passes(args=args):
                 for _ in range(steps):

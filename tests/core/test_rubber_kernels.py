@@ -41,9 +41,9 @@ def _one_element(dim, law):
     return model, conn, geo
 
 
-def element_pass(model, conn, geo, u, v, law_id, cm, parallel, b1=0.0, b2=0.0, td=0.0):
-    """(nodal forces, det F, strain energy) of the compiled element pass (law ``law_id``, ``cm``;
-    None/None: the arguments left out, the Neo-Hookean default)."""
+def element_pass(model, conn, geo, u, v, cm, parallel, b1=0.0, b2=0.0, td=0.0):
+    """(nodal forces, det F, strain energy) of the compiled element pass (the law and its
+    coefficients ``cm``, :func:`elements.law_coefficients`; None: left out, the Neo-Hookean default)."""
     mat, mesh = model.material, model.mesh
     ne, dim = mesh.n_elements, mesh.dim
     f = np.zeros((mesh.n_nodes, dim))
@@ -52,7 +52,7 @@ def element_pass(model, conn, geo, u, v, law_id, cm, parallel, b1=0.0, b2=0.0, t
     vis = elements.vis_state(ne, dim)
     args = (u, v, conn, geo, mat.shear_modulus, mat.bulk_modulus, mat.density, mat.wave_speeds().longitudinal,
             b1, b2, td, 1e-8, True)
-    extra = () if law_id is None else (law_id, cm)
+    extra = () if cm is None else (cm,)
     if parallel:
         elements.element_forces(*args, fe, vis, J, es, eh, vd, *elements.no_prony(), 1e-8, *extra)
         elements.gather(fe, model.node_ptr, model.node_slot, f)
@@ -97,8 +97,9 @@ def test_homogeneous_deformation_gives_the_laws_stress(name, dim, mode, parallel
     F = _F(mode, dim)
     X = model.mesh.nodes
     u = X @ (F[:dim, :dim] - np.eye(dim)).T
-    law_id, cm = kernel_law(law)
-    f, J, es = element_pass(model, conn, geo, u, np.zeros_like(u), law_id, np.array(cm[:4]), parallel)
+    law_id, c = kernel_law(law)
+    f, J, es = element_pass(model, conn, geo, u, np.zeros_like(u), elements.law_coefficients(law_id, *c[:4]),
+                            parallel)
     assert J[0] == pytest.approx(np.linalg.det(F), rel=1e-14)
     P = _stress_from_forces(model, f)
     P_ref = law.first_piola(F)[:dim, :dim]
@@ -134,12 +135,14 @@ def test_neo_hookean_limits_in_the_element_pass(dim):
     u = 0.15e-3 * rng.standard_normal(mesh.nodes.shape)
     v = rng.standard_normal(mesh.nodes.shape)
     kw = dict(b1=0.06, b2=1.2, td=2e-7)
-    f0, _, e0 = element_pass(model, conn, geo, u, v, None, None, False, **kw)
-    f_nh, _, e_nh = element_pass(model, conn, geo, u, v, hk.NEO_HOOKEAN, np.array([MU0 / 2, 0, 0, 0.0]), False, **kw)
+    f0, _, e0 = element_pass(model, conn, geo, u, v, None, False, **kw)
+    f_nh, _, e_nh = element_pass(model, conn, geo, u, v, elements.law_coefficients(hk.NEO_HOOKEAN, MU0 / 2, 0, 0, 0),
+                                 False, **kw)
     assert np.array_equal(f0, f_nh) and np.array_equal(e0, e_nh)
     scale = np.abs(f0).max()
     for law_id in (hk.MOONEY_RIVLIN, hk.YEOH):
-        f, _, e = element_pass(model, conn, geo, u, v, law_id, np.array([MU0 / 2, 0, 0, 0.0]), False, **kw)
+        cm = elements.law_coefficients(law_id, MU0 / 2, 0.0, 0.0, 0.0)
+        f, _, e = element_pass(model, conn, geo, u, v, cm, False, **kw)
         assert np.abs(f - f0).max() <= 1e-12 * scale
         assert np.abs(e - e0).max() <= 1e-12 * np.abs(e0).max()
 

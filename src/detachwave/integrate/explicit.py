@@ -21,8 +21,7 @@ from detachwave.kernels import friction as FR
 from detachwave.kernels import h8, q4, step
 from detachwave.kernels import pendulum as PD
 from detachwave.kernels import viscoelastic as VE
-from detachwave.kernels.elements import vis_state
-from detachwave.kernels.hyperelastic import NEO_HOOKEAN
+from detachwave.kernels.elements import law_coefficients, vis_state
 from detachwave.kernels.self_contact import S_ENERGY, SelfContact
 from detachwave.material.hyperelastic import kernel_law
 from detachwave.kernels.surface import energy_sums
@@ -234,12 +233,13 @@ class Explicit:
         """Penalty potential of the self-contact at t_n (J/m in 2D, J in 3D), included in ALLIE."""
         return float(self.sc_state[S_ENERGY])
 
-    def rubber_coefficients(self):
-        """None for the Neo-Hookean law (the step loop then compiles its element code only), else the
-        law's (C10, C01, C20, C30) (Pa) from ``par``."""
-        if int(self.par[step.P_MAT_LAW]) == NEO_HOOKEAN:
-            return None
-        return tuple(float(self.par[i]) for i in (step.P_C10, step.P_C01, step.P_C20, step.P_C30))
+    def rubber_coefficients(self) -> tuple[float, ...]:
+        """The element passes' ``cm`` of this run's law from ``par``
+        (:func:`detachwave.kernels.elements.law_coefficients`: () Neo-Hookean, (C10, C01)
+        Mooney-Rivlin, (C10, C20, C30) Yeoh, Pa); its length is the law, so the step loop compiles
+        that law's element code only."""
+        return law_coefficients(int(self.par[step.P_MAT_LAW]), *(float(self.par[i]) for i in
+                                (step.P_C10, step.P_C01, step.P_C20, step.P_C30)))
 
     def advance_to(self, t_stop: float, max_steps: int = 2 ** 62) -> int:
         """Step until the time reaches ``t_stop``; returns the steps taken (negative: an element

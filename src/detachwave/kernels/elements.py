@@ -6,7 +6,7 @@ Contract. Both passes take the same arguments::
 
     element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt,
                    with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr,
-                   law=NEO_HOOKEAN, cm=None) -> (work, inverted)
+                   cm=()) -> (work, inverted)
     element_forces_scatter(..., f_int, vis, ...) -> (work, inverted)
 
 ``u``, ``v`` (n_nodes, dim) u_n (m) and v_{n-1/2} (m/s): dim = 2 runs the Q4 element, 3 the H8.
@@ -17,11 +17,10 @@ the kept viscous stress (:func:`vis_state`), replaced by this step's. ``J_el`` (
 when ``with_energy``, ``e_strain``/``e_hg`` (J/m in 2D, J in 3D) and ``e_vd`` (viscous power at
 v_{n-1/2} x dt). ``st``/``ppar`` (3, nt)/``dt_pr`` the Prony state, terms and the step since the
 last call (s); nt = 0 runs the elastic element (the Prony code is not entered: its bits are those of
-the element alone). ``law`` the elastic law (:data:`detachwave.kernels.hyperelastic.NEO_HOOKEAN`
-(the default), ``MOONEY_RIVLIN``, ``YEOH``) and ``cm`` its coefficients (C10, C01, C20, C30) (Pa;
-a tuple or an array; None: Neo-Hookean's, C10 = mu / 2), with mu, K its small-strain moduli
-(mu0 = 2 (C10 + C01), K0 = 2 / D1), which the damping terms and cd use; the Prony series runs on
-the Neo-Hookean law only (with terms, ``law`` is not read). Returns the power of this and the previous step's viscous forces on v_{n-1/2}
+the element alone). ``cm`` the elastic law and its coefficients (Pa), :func:`law_coefficients`:
+() Neo-Hookean (the default; C10 = mu / 2), (C10, C01) Mooney-Rivlin, (C10, C20, C30) Yeoh, with
+mu, K its small-strain moduli (mu0 = 2 (C10 + C01), K0 = 2 / D1), which the damping terms and cd
+use; the Prony series runs on the Neo-Hookean law only (with terms, ``cm`` is not read). Returns the power of this and the previous step's viscous forces on v_{n-1/2}
 (W/m or W; summed per block, then over blocks in ascending order) and the number of elements with
 det F <= 0 or NaN (inversion is counted here, the same way for both families).
 
@@ -46,11 +45,12 @@ Dimension dispatch: a branch on ``u.shape[1]`` at block level (not in the elemen
 families' arrays have the same numba types, so one compiled pass serves both (its first compile
 builds both element kernels, then the cache holds them).
 
-Law dispatch: a branch on ``law`` at block level too (:func:`_compute`), each branch running the
-one element loop (:func:`_compute_law`, inlined) with the literal law number, so that each law gets
-its own SIMD loop (a runtime law inside the loop is not reliably unswitched by the compiler,
-:mod:`detachwave.kernels.hyperelastic`); the exact redo of the rare elements takes the law at run
-time (scalar code).
+Law dispatch: a branch on the length of ``cm`` at block level too (:func:`_compute`), each branch
+running the one element loop (:func:`_compute_law`, inlined) with the literal law number, so that
+each law gets its own SIMD loop (a runtime law inside the loop is not reliably unswitched by the
+compiler, :mod:`detachwave.kernels.hyperelastic`). The length is part of the tuple's numba type, so
+numba drops the other laws' branches before compiling: a run, or a test, compiles its own law's
+element code only (each law's first compile builds that loop, then the cache holds it).
 """
 from __future__ import annotations
 
@@ -116,15 +116,14 @@ def _compute_law(dim, law, n, nod, geo, mat, vis, out):
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _compute(dim, law, cm, n, nod, geo, mat, vis, out):
+def _compute(dim, cm, n, nod, geo, mat, vis, out):
     """The elastic element arithmetic of a block: :func:`_compute_law` with the law as a literal
-    (one SIMD loop per law). ``cm`` None (Neo-Hookean) is a type, so numba prunes the other laws'
-    branches before compiling: a Neo-Hookean run compiles the Neo-Hookean loop only."""
-    if cm is None:
-        _compute_law(dim, NEO_HOOKEAN, n, nod, geo, mat, vis, out)
-    elif law == MOONEY_RIVLIN:
+    (one SIMD loop per law). The law is the length of ``cm`` (:func:`law_coefficients`), a
+    property of its type: numba prunes the other laws' branches before compiling, so each law's
+    compile builds its own loop only."""
+    if len(cm) == 2:
         _compute_law(dim, MOONEY_RIVLIN, n, nod, geo, mat, vis, out)
-    elif law == YEOH:
+    elif len(cm) == 3:
         _compute_law(dim, YEOH, n, nod, geo, mat, vis, out)
     else:
         _compute_law(dim, NEO_HOOKEAN, n, nod, geo, mat, vis, out)
@@ -178,15 +177,14 @@ def _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf):
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _redo_exact(dim, prony, law, cm, n, nod, geo, mat, vis, out, pa, cf):
-    """:func:`_redo_exact_law` with the Neo-Hookean law as a literal (the element code, and so its
-    rounding, that of the Neo-Hookean element alone), the other laws at run time (scalar code);
-    ``cm`` None: Neo-Hookean only (the other laws pruned, as in :func:`_compute`)."""
-    if cm is None:
-        return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
-    if law == NEO_HOOKEAN or prony:
-        return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
-    return _redo_exact_law(dim, prony, law, n, nod, geo, mat, vis, out, pa, cf)
+def _redo_exact(dim, prony, cm, n, nod, geo, mat, vis, out, pa, cf):
+    """:func:`_redo_exact_law` with the law of ``cm`` as a literal (the element code, and so its
+    rounding, that of the SIMD loop's law; the other laws pruned, as in :func:`_compute`)."""
+    if len(cm) == 2:
+        return _redo_exact_law(dim, prony, MOONEY_RIVLIN, n, nod, geo, mat, vis, out, pa, cf)
+    if len(cm) == 3:
+        return _redo_exact_law(dim, prony, YEOH, n, nod, geo, mat, vis, out, pa, cf)
+    return _redo_exact_law(dim, prony, NEO_HOOKEAN, n, nod, geo, mat, vis, out, pa, cf)
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -216,16 +214,16 @@ def _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg,
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
+def element_block(c, ne, u, v, conn, geo, mat, cm, dt, with_energy, vis, J_el, e_strain, e_hg, e_vd,
                   nod, out, st, ppar, coef, sums, pa):
     """Elements of block c (c NB <= e < min(ne, (c + 1) NB)): their nodal forces into the rows
     0 .. nf-1 of ``out`` and the per-element results out (:func:`_results`); with Prony terms
     (``ppar.shape[1] > 0``; ``coef``/``sums`` this step's factors,
     :func:`detachwave.kernels.viscoelastic.coefficients`) the state ``st`` is updated to this step
     and, at energy steps, its energy shift. ``nod``, ``out``, ``pa`` are scratch (:func:`_scratch`);
-    ``mat`` = (mu, K, rho, cd, b1, b2, stiffness_damping_time, C10, C01, C20, C30), ``law`` the
-    elastic law (read without Prony terms only), ``cm`` None for Neo-Hookean (the other laws'
-    code is then not compiled) or its coefficients. Returns (elements in the block, elements
+    ``mat`` = (mu, K, rho, cd, b1, b2, stiffness_damping_time, C10, C01, C20, C30), ``cm`` the
+    elastic law's coefficients (:func:`law_coefficients`: their number is the law, read without
+    Prony terms only; only that law's code is compiled). Returns (elements in the block, elements
     with det F <= 0 or NaN, the block's booked work)."""
     dim = u.shape[1]
     n_geo, n_vis, nd = (q4.N_GEO, q4.N_VIS, q4.ND_PR) if dim == 2 else (h8.N_GEO, h8.N_VIS, h8.ND_PR)
@@ -242,7 +240,7 @@ def element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_
         gather_nodes(e0, n, u, v, conn, nod, geo_next, 8, 3, h8.PF_GEO)
     nc = nr = 0
     if nt == 0:
-        _compute(dim, law, cm, n, nod, geo_c, mat, vis_c, out)
+        _compute(dim, cm, n, nod, geo_c, mat, vis_c, out)
         cf = (0.0, 0.0)
         st_c = st
     else:
@@ -259,7 +257,7 @@ def element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_
             bad += 1
     inverted = 0
     if bad > 0:
-        inverted = _redo_exact(dim, nt > 0, law, cm, n, nod, geo_c, mat, vis_c, out, pa, cf)
+        inverted = _redo_exact(dim, nt > 0, cm, n, nod, geo_c, mat, vis_c, out, pa, cf)
     work = _results(c, n, nf, n_vis, out, dt, with_energy, vis_c, J_el, e_strain, e_hg, e_vd)
     if nt > 0:
         ve.update_state(n, st_c, nc, nd, coef, out, nf + 5 + n_vis)
@@ -302,19 +300,36 @@ def _scatter(c, n, conn, out, f_int, vis, n_vis, pf, npe, dim):
                 f_int[a, i] += out[(dim * A + i) * RS + k]
 
 
+def law_coefficients(law: int, c10: float, c01: float, c20: float, c30: float) -> tuple[float, ...]:
+    """The ``cm`` of the element passes for the elastic law number ``law``
+    (:mod:`detachwave.kernels.hyperelastic`) with coefficients C10, C01, C20, C30 (Pa): () for
+    Neo-Hookean (C10 = mu / 2 from the shear modulus), (C10, C01) for Mooney-Rivlin, (C10, C20, C30)
+    for Yeoh. The tuple's length is the law: a property of its numba type, so a run compiles the
+    element code of its own law only."""
+    if law == MOONEY_RIVLIN:
+        return (float(c10), float(c01))
+    if law == YEOH:
+        return (float(c10), float(c20), float(c30))
+    if law != NEO_HOOKEAN:
+        raise ValueError(f"unknown elastic law number {law!r}: allowed {NEO_HOOKEAN}, {MOONEY_RIVLIN}, {YEOH}")
+    return ()
+
+
 @njit(cache=True)
 def _material(mu, K, rho, cd, b1, b2, stiffness_damping_time, cm):
-    """The ``mat`` tuple of the element kernels: (mu, K, rho, cd, b1, b2, td, C10, C01, C20, C30);
-    ``cm`` None gives Neo-Hookean's C10 = mu / 2."""
-    if cm is None:
-        return (mu, K, rho, cd, b1, b2, stiffness_damping_time, 0.5 * mu, 0.0, 0.0, 0.0)
-    return (mu, K, rho, cd, b1, b2, stiffness_damping_time, np.float64(cm[0]), np.float64(cm[1]),
-            np.float64(cm[2]), np.float64(cm[3]))
+    """The ``mat`` tuple of the element kernels: (mu, K, rho, cd, b1, b2, td, C10, C01, C20, C30)
+    from :func:`law_coefficients`' ``cm`` (() gives Neo-Hookean's C10 = mu / 2)."""
+    if len(cm) == 2:
+        return (mu, K, rho, cd, b1, b2, stiffness_damping_time, np.float64(cm[0]), np.float64(cm[1]), 0.0, 0.0)
+    if len(cm) == 3:
+        return (mu, K, rho, cd, b1, b2, stiffness_damping_time, np.float64(cm[0]), 0.0, np.float64(cm[1]),
+                np.float64(cm[2]))
+    return (mu, K, rho, cd, b1, b2, stiffness_damping_time, 0.5 * mu, 0.0, 0.0, 0.0)
 
 
 @njit(cache=True, parallel=True)
 def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt,
-                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, law=NEO_HOOKEAN, cm=None):
+                   with_energy, fe, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, cm=()):
     """Parallel element pass (runs of blocks, one scratch per run): ``fe`` (n_el, nodes x dim) and
     the per-element results; returns (booked work, inverted elements). See the module docstring."""
     dim = u.shape[1]
@@ -328,7 +343,7 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_ti
     for r in prange(runs):
         nod, out, pa = _scratch(dim, ppar.shape[1] > 0)
         for c in range(r * nb // runs, (r + 1) * nb // runs):
-            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain,
+            n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, cm, dt, with_energy, vis, J_el, e_strain,
                                        e_hg, e_vd, nod, out, st, ppar, coef, sums, pa)
             bad_r[r] += bad
             work_c[c] = wb
@@ -344,7 +359,7 @@ def element_forces(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_ti
 
 @njit(cache=True)
 def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_damping_time, dt, with_energy,
-                           f_int, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, law=NEO_HOOKEAN, cm=None):
+                           f_int, vis, J_el, e_strain, e_hg, e_vd, st, ppar, dt_pr, cm=()):
     """Serial twin of :func:`element_forces` + :func:`gather`: each block's forces are added into
     ``f_int`` (n_nodes, dim), zeroed first (bit-identical to the gather); returns what
     :func:`element_forces` returns."""
@@ -357,7 +372,7 @@ def element_forces_scatter(u, v, conn, geo, mu, K, rho, cd, b1, b2, stiffness_da
     work = 0.0
     inverted = 0
     for c in range(n_blocks(ne)):
-        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, law, cm, dt, with_energy, vis, J_el, e_strain, e_hg,
+        n, bad, wb = element_block(c, ne, u, v, conn, geo, mat, cm, dt, with_energy, vis, J_el, e_strain, e_hg,
                                    e_vd, nod, out, st, ppar, coef, sums, pa)
         inverted += bad
         work += wb

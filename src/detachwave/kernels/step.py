@@ -266,7 +266,7 @@ def _damping_work(mass, v, vn, alpha, dt_avg):
 def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, mass,
             conn, geo, fe, J_el, e_strain, e_hg, e_vd, node_ptr, node_slot,
             pn, pd, pscale, pkind, pt0, pt1, cand, k_pen, status, f_n, f_t, par, acc, sc, fr, prony, ppar,
-            an, arm, apar, cm=None):
+            an, arm, apar, cm=()):
     """Step until clock[0] (time, s) >= t_stop or ``max_steps`` steps; returns the steps taken
     (-1 - steps when an element inverts: J <= 0 or NaN).
 
@@ -279,7 +279,9 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
     runs the elastic element. ``f_t`` (n_c, dim - 1) and ``fr`` (n_c, kernels.friction.N_STATE)
     the friction forces and state of the candidates (:func:`contact_with_state`). ``an`` the anchor
     nodes of the pendulum arm (:mod:`detachwave.kernels.pendulum`; its state ``arm`` and parameters
-    ``apar``), empty for the two-step procedure (then nothing of the arm runs).
+    ``apar``), empty for the two-step procedure (then nothing of the arm runs). ``cm`` the elastic
+    law's coefficients (:func:`detachwave.kernels.elements.law_coefficients`; () Neo-Hookean): their
+    number is the law, so a run compiles its own law's element code only.
     ``clock`` = [t, dt, dt_prev, step]. On return ``v`` holds v_{n+1/2} of the last step and ``vn``
     v_{n-1/2} of it (so KE at the last time = 0.5 m |(v + vn)/2|^2) and e_strain/e_hg/e_vd hold the
     energies at the start of the last step. Inside the loop ``v`` and ``vn`` swap roles every step
@@ -290,7 +292,6 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
     sc_lists, sc_fresh = self_contact.load_lists(sc)   # self-contact candidates of the last call
     mu, bulk, rho, cd, b1, b2 = par[P_MU], par[P_BULK], par[P_RHO], par[P_CD], par[P_B1], par[P_B2]
     stiffness_damping_time = par[P_STIFFNESS_DAMPING_TIME]
-    law = int(par[P_MAT_LAW])           # cm: None (Neo-Hookean: only its element code compiled) or (C10, C01, C20, C30)
     while clock[0] < t_stop * (1.0 - 1e-12) and taken < max_steps:
         t, dt, dt_prev = clock[0], clock[1], clock[2]
         dt_avg = 0.5 * (dt + dt_prev)
@@ -298,11 +299,11 @@ def advance(t_stop, max_steps, serial, clock, X, u, v, vn, f_ext, f_int, vis, ma
         if serial:
             work, inverted = element_forces_scatter(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
                                                     last, f_int, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev,
-                                                    law, cm)
+                                                    cm)
         else:
             work, inverted = element_forces(u, v, conn, geo, mu, bulk, rho, cd, b1, b2, stiffness_damping_time, dt_avg,
                                             last, fe, vis, J_el, e_strain, e_hg, e_vd, prony, ppar, dt_prev,
-                                            law, cm)
+                                            cm)
             gather(fe, node_ptr, node_slot, f_int)
         if clock[3] > 0:                            # the interval [t_{n-1}, t_n] (none before step 0)
             acc[A_VD] += 0.5 * dt_prev * work
