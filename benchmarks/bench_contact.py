@@ -46,8 +46,10 @@ def self_contact_cost(overrides, repeats=7, steps=2000) -> dict:
                 ig.advance_to(ig.time + frame)
             rates[name].append(setup.mesh.n_elements * (ig.steps - n0) / (time.perf_counter() - t0))
     ratios = [a / b for a, b in zip(rates["on"], rates["off"])]
+    from detachwave.kernels.self_contact import S_BUILDS, S_NIDX, S_NSL
     return dict(elements=setup.mesh.n_elements, surface_nodes=int(on.nodes.size), steps=steps,
-                on=rates["on"], off=rates["off"], ratios=ratios, builds=float(on.state[8]),
+                on=rates["on"], off=rates["off"], ratios=ratios, builds=float(on.state[S_BUILDS]),
+                candidates=int(on.state[S_NIDX]), slaves_with_candidates=int(on.state[S_NSL]),
                 dt=ig.dt, stable=setup.stable_step, penalty_step=setup.penalty_step)
 
 
@@ -70,6 +72,7 @@ def main() -> None:
     med = {k: statistics.median(r[k]) for k in ("on", "off", "ratios")}
     print(f"{r['elements']} elements, {r['surface_nodes']} surface nodes, {r['steps']} sliding steps x "
           f"{a.repeats} alternated pairs, {r['builds']:.0f} candidate-list builds in all")
+    print(f"candidate list at the end: {r['candidates']} pairs, {r['slaves_with_candidates']} slaves with candidates")
     print(f"time step {r['dt']:.4g} s (elastic stable step {r['stable']:.4g} s, with the penalty springs "
           f"{r['penalty_step']:.4g} s)")
     for k in ("off", "on"):

@@ -42,8 +42,15 @@ max(depth, offset) h_s + margin, found on a uniform grid of cells of about two s
 sizes (the facets binned by their box, each slave scanning the cells within max(depth, offset)
 h_s of it; only the surface, never all pairs), rebuilt when two surface nodes may have approached
 each other by the margin since the last build (the two largest displacements relative to the
-surface's mean motion add up to more than the margin) and when no list is stored (first call, a
-checkpoint loaded). Each step visits only the slaves with candidates, tests a candidate only when
+surface's mean motion add up to more than the margin), when a facet has turned by theta_t = 36
+degrees since (below) and when no list is stored (first call, a checkpoint loaded). The list
+leaves out the smooth pairs: a facet whose normal is within theta_0 = 18 degrees of the normals
+of all the slave's facets at the build cannot face the slave (n_s . n_f < facing = 0) before
+some facet has turned by theta_t (theta_0 + 2 theta_t = 90 degrees; the node normal is a positive
+combination of its facets' normals), so these pairs, the neighbours beyond the 1-ring that pass
+the distance test wherever the surface is smooth (24 per slave on a 3D hemisphere), are not tested
+at every step (:func:`build_pairs`, :func:`turned`; the angles are ``smooth`` (0.2) of
+phi = arccos(facing), :func:`smooth_cosines`). Each step visits only the slaves with candidates, tests a candidate only when
 the slave is within reach of the facet's current centroid, and computes normals only for the
 slaves and facets that pass. The result does not depend on when the list was built (the list is
 a superset of the pairs in range; of two facets at the same |g| the lower index wins).
@@ -63,7 +70,8 @@ C_EPS = 5         # 1, tolerance on the barycentric coordinates of the projectio
 C_CELL = 6        # m, search cell size
 C_FACING = 7      # 1, a pair needs n_s . n_f below this (the surfaces face each other)
 C_DEPTH_HELD = 8  # 1, deepest penetration still detected for a slave in contact at the last step
-N_SCPAR = 9
+C_SMOOTH = 9      # 1, the smooth-pair angle theta_0 as a fraction of phi = arccos(facing) (smooth_cosines)
+N_SCPAR = 10
 # --- state indices (float64 array ``scstate``) ---
 S_ENERGY = 0      # J/m (2D) or J: self-contact energy at u_n booked in ALLIE: -(work of the self-contact
                   # forces) since the start (trapezoidal); = the potential S_POTENTIAL while no pair is lost
@@ -95,6 +103,8 @@ DEPTH_HELD = 1.0      # detection depth of a slave already in contact at the las
 FACING = 0.0          # n_s . n_f below this: the node and the facet face each other
 EPS = 0.05            # barycentric tolerance
 MARGIN = 0.75         # Verlet margin of the candidate list, fraction of the median surface element size
+SMOOTH = 0.2          # theta_0 / phi of the smooth-pair exclusion: 18 degrees, and a rebuild once a facet turned by 36
+                      # (3D hemisphere, h = 0.4 mm, sliding: 0.5 -> 0.18 builds per step, 0.2 -> 0.115; the build dominates)
 
 
 # ---------------------------------------------------------------------------------- geometry
@@ -145,14 +155,106 @@ def _in_ring(ring_ptr, ring_idx, s, node):
 
 
 @njit(cache=True)
-def build_pairs(X, u, nodes, facets, ring_ptr, ring_idx, hs, scpar, x_build):
+def smooth_cosines(facing, smooth):
+    """(cos theta_0, cos theta_t) of the smooth-pair exclusion for the facing threshold ``facing``
+    (a pair needs n_s . n_f < facing, phi = arccos(facing)) and the fraction ``smooth``: a pair
+    whose normals are within theta_0 = smooth phi of each other at the build is left out of the
+    list, which is rebuilt once a facet has turned by theta_t = (1 - smooth) phi / 2 since (then no
+    left-out pair can face: theta_0 + 2 theta_t = phi). (2, 2) when facing is outside [0, 1) or
+    smooth outside (0, 1) (no exclusion)."""
+    if not (0.0 <= facing < 1.0 and 0.0 < smooth < 1.0):
+        return 2.0, 2.0
+    phi = np.arccos(facing)
+    return np.cos(smooth * phi), np.cos(0.5 * (1.0 - smooth) * phi)
+
+
+@njit(cache=True)
+def _build_normals(X, u, facets, nf_ptr, nf_idx, bwork):
+    """The build's unit facet normals (``bwork`` rows 0 .. n_f dim - 1, zeros for a facet of zero
+    size) and, per slave, its node normal and the cosine and sine of its cone (the largest angle
+    between the node normal and the normals of its facets; cosine -2: no cone, a facet of zero
+    size or no normal)."""
+    nfac, dim = facets.shape[0], facets.shape[1]
+    ns = nf_ptr.shape[0] - 1
+    fnb = bwork[:nfac * dim].reshape((nfac, dim))
+    nnb = bwork[nfac * dim:(nfac + ns) * dim].reshape((ns, dim))
+    cone_c = bwork[(nfac + ns) * dim:(nfac + ns) * dim + ns]
+    cone_s = bwork[(nfac + ns) * dim + ns:(nfac + ns) * dim + 2 * ns]
+    area = np.empty(nfac)
+    for f in range(nfac):
+        _facet_normal(X, u, facets, f, fnb, area)
+        if not area[f] > 0.0:
+            for d in range(dim):
+                fnb[f, d] = 0.0
+    for s in range(ns):
+        ok = True
+        L = 0.0
+        for d in range(dim):
+            w = 0.0
+            for q in range(nf_ptr[s], nf_ptr[s + 1]):
+                f = nf_idx[q]
+                ok = ok and area[f] > 0.0
+                w += area[f] * fnb[f, d]
+            nnb[s, d] = w
+            L += w * w
+        c = 1.0
+        if ok and L > 0.0:
+            L = np.sqrt(L)
+            for d in range(dim):
+                nnb[s, d] /= L
+            for q in range(nf_ptr[s], nf_ptr[s + 1]):
+                f = nf_idx[q]
+                dot = 0.0
+                for d in range(dim):
+                    dot += nnb[s, d] * fnb[f, d]
+                c = min(c, dot)
+        else:
+            c = -2.0
+        cone_c[s] = c
+        cone_s[s] = np.sqrt(max(0.0, 1.0 - c * c))
+
+
+@njit(cache=True)
+def turned(X, u, facets, bwork, facing, smooth):
+    """True when a facet with a normal at the last build has turned by theta_t
+    (:func:`smooth_cosines`) or more since, or lost its size: the smooth-pair exclusion of that
+    build no longer holds."""
+    ct = smooth_cosines(facing, smooth)[1]
+    if ct > 1.0:
+        return False
+    nfac, dim = facets.shape[0], facets.shape[1]
+    fnb = bwork[:nfac * dim].reshape((nfac, dim))
+    lim = ct * (1.0 + 1e-12)
+    for f in range(nfac):
+        n0, n1, n2 = _normal_vector(X, u, facets, f)
+        b0, b1 = fnb[f, 0], fnb[f, 1]
+        b2 = fnb[f, 2] if dim == 3 else 0.0
+        if b0 == 0.0 and b1 == 0.0 and b2 == 0.0:
+            continue                                     # no normal at the build: in no exclusion
+        dot = n0 * b0 + n1 * b1 + n2 * b2
+        L2 = n0 * n0 + n1 * n1 + n2 * n2
+        if not (dot > 0.0 and dot * dot >= lim * lim * L2):
+            return True
+    return False
+
+
+@njit(cache=True)
+def build_pairs(X, u, nodes, facets, ring_ptr, ring_idx, hs, scpar, x_build, nf_ptr, nf_idx, bwork):
     """Candidate list of the slaves from the current positions (stored in ``x_build``): CSR
     (ptr (n_s + 1,), facet ids), the slaves that have candidates and the facets whose normals
     the forces need (the candidates and the facets of those slaves). A pair is a candidate when
     the slave is within facet radius (1 + 2 eps) + max(depth, offset) h_s + margin of the facet's
-    centroid and the facet holds no node of the slave's 1-ring. Facets are binned on a uniform
-    grid by their centroid box inflated by radius (1 + 2 eps) + margin; a slave scans the cells
-    within max(depth, offset) h_s of it."""
+    centroid, the facet holds no node of the slave's 1-ring, and the pair is not smooth: with
+    ``facing`` in [0, 1), a pair whose facet normal is within theta_0 (:func:`smooth_cosines`; 18
+    degrees by default) of every normal of the slave's facets is left out (bounded through the
+    slave's cone: angle(n_f, n_s) + cone_s <= theta_0), because it cannot pass the facing test
+    until a facet has turned by theta_t (:func:`turned` asks for a rebuild then): with every facet
+    normal of the slave within theta_0 + 2 theta_t = phi of n_f, the node normal (a positive
+    combination of them) has n_s . n_f >= cos(phi) = facing. On a smooth surface these are all the
+    neighbours beyond the 1-ring that the distance test lets through. Facets are binned on a
+    uniform grid by their centroid box inflated by radius (1 + 2 eps) + margin; a slave scans the
+    cells within max(depth, offset) h_s of it. The build's normals and cones are kept in ``bwork``
+    (:func:`_build_normals`)."""
     ns, nfac, dim = nodes.shape[0], facets.shape[0], facets.shape[1]
     eps, margin = scpar[C_EPS], scpar[C_MARGIN]
     dfrac = max(scpar[C_DEPTH], scpar[C_DEPTH_HELD], scpar[C_OFFSET])
@@ -166,6 +268,12 @@ def build_pairs(X, u, nodes, facets, ring_ptr, ring_idx, hs, scpar, x_build):
             hi[d] = max(hi[d], x)
     for d in range(dim, 3):
         lo[d], hi[d] = 0.0, 0.0
+    c0 = smooth_cosines(scpar[C_FACING], scpar[C_SMOOTH])[0]
+    _build_normals(X, u, facets, nf_ptr, nf_idx, bwork)
+    fnb = bwork[:nfac * dim].reshape((nfac, dim))
+    nnb = bwork[nfac * dim:(nfac + ns) * dim].reshape((ns, dim))
+    cone_c = bwork[(nfac + ns) * dim:(nfac + ns) * dim + ns]
+    cone_s = bwork[(nfac + ns) * dim + ns:(nfac + ns) * dim + 2 * ns]
     cell = scpar[C_CELL]
     ncell = np.ones(3, np.int64)
     limit = max(8 * ns, 4096)
@@ -228,6 +336,14 @@ def build_pairs(X, u, nodes, facets, ring_ptr, ring_idx, hs, scpar, x_build):
                         rr = reach[f] + rs
                         if r2 > rr * rr:
                             continue
+                        if c0 <= 1.0 and cone_c[s] > 0.0:        # a smooth pair: left out (see above;
+                            cb = 0.0                                # first: it is the cheaper test)
+                            for d in range(dim):
+                                cb += nnb[s, d] * fnb[f, d]
+                            if cb > 0.0:
+                                sb = np.sqrt(max(0.0, 1.0 - cb * cb))
+                                if cone_c[s] * cb - cone_s[s] * sb >= c0 + 1e-12:
+                                    continue
                         skip = False
                         for a in range(dim):
                             if _in_ring(ring_ptr, ring_idx, s, facets[f, a]):
@@ -302,24 +418,29 @@ def needs_build(X, u, nodes, x_build, margin):
 def _facet_normal(X, u, facets, f, fn, farea):
     """The unit outward normal ``fn[f]`` and current size ``farea[f]`` (length / area) of facet f."""
     dim = facets.shape[1]
+    n0, n1, n2 = _normal_vector(X, u, facets, f)
+    L = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    farea[f] = L if dim == 2 else 0.5 * L
+    L = L if L > 0.0 else 1.0
+    fn[f, 0], fn[f, 1] = n0 / L, n1 / L
+    if dim == 3:
+        fn[f, 2] = n2 / L
+
+
+@njit(cache=True, inline="always")
+def _normal_vector(X, u, facets, f):
+    """The outward normal of facet f now, unnormalised: (t_y, -t_x, 0) of a segment (its length),
+    the cross product of two edges of a triangle (twice its area)."""
     a, b = facets[f, 0], facets[f, 1]
-    if dim == 2:
+    if facets.shape[1] == 2:
         tx, ty = _pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1)
-        L = np.sqrt(tx * tx + ty * ty)
-        farea[f] = L
-        L = L if L > 0.0 else 1.0
-        fn[f, 0], fn[f, 1] = ty / L, -tx / L
-    else:
-        c = facets[f, 2]
-        e0, e1, e2 = (_pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1),
-                      _pos(X, u, b, 2) - _pos(X, u, a, 2))
-        g0, g1, g2 = (_pos(X, u, c, 0) - _pos(X, u, a, 0), _pos(X, u, c, 1) - _pos(X, u, a, 1),
-                      _pos(X, u, c, 2) - _pos(X, u, a, 2))
-        n0, n1, n2 = e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
-        L = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        farea[f] = 0.5 * L
-        L = L if L > 0.0 else 1.0
-        fn[f, 0], fn[f, 1], fn[f, 2] = n0 / L, n1 / L, n2 / L
+        return ty, -tx, 0.0
+    c = facets[f, 2]
+    e0, e1, e2 = (_pos(X, u, b, 0) - _pos(X, u, a, 0), _pos(X, u, b, 1) - _pos(X, u, a, 1),
+                  _pos(X, u, b, 2) - _pos(X, u, a, 2))
+    g0, g1, g2 = (_pos(X, u, c, 0) - _pos(X, u, a, 0), _pos(X, u, c, 1) - _pos(X, u, a, 1),
+                  _pos(X, u, c, 2) - _pos(X, u, a, 2))
+    return e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
 
 
 @njit(cache=True)
@@ -388,7 +509,7 @@ def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0, book=False
     restarted at psi(u)."""
     (nodes, facets, nf_ptr, nf_idx, ring_ptr, ring_idx, hs, trib, inv_m, inv_m_near, x_build,
      fn, farea, nn, p_out, facet_out, gap_out, scpar, state, _lp, _li, _ls, _lf,
-     lfac, iwork, fwork) = sc
+     lfac, iwork, fwork, _bwork) = sc
     dim = facets.shape[1]
     ns, nfac = nodes.shape[0], facets.shape[0]
     # work arrays (see SelfContact.__init__): stamps of the lazily computed facet reaches and normals
@@ -518,7 +639,7 @@ def contact_forces(X, u, f, t, sc, ptr, idx, slaves, fneed, sign=1.0, book=False
 @njit(cache=True)
 def rebuild(X, u, sc):
     """A fresh candidate list and its work lists (the outputs of slaves without candidates reset)."""
-    ptr, idx = build_pairs(X, u, sc[0], sc[1], sc[4], sc[5], sc[6], sc[17], sc[10])
+    ptr, idx = build_pairs(X, u, sc[0], sc[1], sc[4], sc[5], sc[6], sc[17], sc[10], sc[2], sc[3], sc[26])
     slaves, fneed = work_lists(ptr, idx, sc[2], sc[3], sc[1].shape[0])
     has = np.zeros(sc[0].shape[0], np.bool_)
     for js in range(slaves.shape[0]):
@@ -535,13 +656,15 @@ def rebuild(X, u, sc):
 @njit(cache=True)
 def apply(X, u, f_int, t, sc, lists, fresh):
     """The self-contact call of one step of the 2D and 3D loops: rebuild the candidate list when
-    ``fresh`` or when the surface moved more than margin / 2 since the last build, then subtract
+    ``fresh``, when the surface moved more than margin / 2 since the last build or when a facet
+    turned by theta_t since (:func:`turned`), then subtract
     the self-contact forces from ``f_int`` (so that the predictor's f_ext - f_int holds them).
     ``lists`` = (ptr, idx, slaves, fneed) of the last build; returns the current ones."""
     nodes, scpar = sc[0], sc[17]
     if nodes.shape[0] == 0:
         return lists
-    if fresh or needs_build(X, u, nodes, sc[10], scpar[C_MARGIN]):
+    if fresh or needs_build(X, u, nodes, sc[10], scpar[C_MARGIN]) or \
+            turned(X, u, sc[1], sc[26], scpar[C_FACING], scpar[C_SMOOTH]):
         lists = rebuild(X, u, sc)
     contact_forces(X, u, f_int, t, sc, lists[0], lists[1], lists[2], lists[3], -1.0, True)
     return lists
@@ -683,6 +806,7 @@ class SelfContact:
         self.par[C_OFFSET], self.par[C_DEPTH], self.par[C_EPS] = offset, depth, eps
         self.par[C_FACING] = FACING
         self.par[C_DEPTH_HELD] = DEPTH_HELD
+        self.par[C_SMOOTH] = SMOOTH
         h = float(np.median(hf)) if nf else 1.0
         self.par[C_MARGIN] = MARGIN * h
         self.par[C_CELL] = 2.0 * h
@@ -697,6 +821,9 @@ class SelfContact:
         self.lfac = np.ascontiguousarray(lf, np.int64) if nf else np.zeros((0, dim), np.int64)
         self.iwork = np.zeros(1 + 2 * nf + ns, np.int64)
         self.fwork = np.zeros(nf * (dim + 1) + ns * dim)
+        # the last build's facet normals (n_f x dim), node normals (n_s x dim) and slave cones
+        # (cosines, sines: n_s each), for the smooth-pair exclusion (build_pairs, turned)
+        self.bwork = np.zeros((nf + ns) * dim + 2 * ns)
 
     def after_advance(self) -> None:
         """Grow the stored candidate list's buffer when the last one did not fit (it is rebuilt at
@@ -728,7 +855,7 @@ class SelfContact:
                 self.trib, self.inv_m, self.inv_m_near, self.x_build, self.fn, self.farea, self.nn,
                 self.p, self.facet, self.gap, self.par, self.state,
                 self.list_ptr, self.list_idx, self.list_slaves, self.list_facets,
-                self.lfac, self.iwork, self.fwork)
+                self.lfac, self.iwork, self.fwork, self.bwork)
 
     def omega2(self) -> float:
         """Upper bound (1/s^2) on what the self-contact springs add to the highest eigenvalue (see
