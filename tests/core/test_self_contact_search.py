@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from detachwave.kernels import self_contact as SC
+from self_contact_rule import slave_rule
 
 H = 2.5e-4                                 # m, element size
 RHO = 1150.0                               # kg/m^3
@@ -46,12 +47,7 @@ def reference(X, u, sc, mass):
     f = np.zeros_like(X)
     best_of = np.full(sc.nodes.size, -1)
     for s, i in enumerate(sc.nodes):
-        mine = np.flatnonzero((facets == i).any(axis=1))
-        ring = np.unique(facets[mine])
-        hs = L0[mine].mean()
-        nn = (L[mine, None] * fn[mine]).sum(axis=0)
-        nn /= np.linalg.norm(nn)
-        inv_near = max(1 / mass[j] for j in facets[mine].ravel())
+        ring, hs, nn, inv_near = slave_rule(facets, i, L, fn, L0, mass)
         best, gbest, xib = -1, np.inf, 0.0
         for q in range(facets.shape[0]):
             if np.isin(facets[q], ring).any() or nn @ fn[q] >= SC.FACING:

@@ -14,6 +14,7 @@ import numpy as np
 
 from detachwave.kernels import self_contact as SC
 from detachwave.mesh.generate3d import block3d
+from self_contact_rule import slave_rule
 
 H = 5e-4                                   # m, element size
 RHO = 1150.0                               # kg/m^3
@@ -46,12 +47,7 @@ def reference(X, u, sc, mass):
     f = np.zeros_like(X)
     best_of = np.full(sc.nodes.size, -1)
     for s, i in enumerate(sc.nodes):
-        mine = np.flatnonzero((fa == i).any(axis=1))
-        ring = np.unique(fa[mine])
-        hs = hf[mine].mean()
-        nn = (area[mine, None] * fn[mine]).sum(axis=0)
-        nn /= np.linalg.norm(nn)
-        inv_near = max(1 / mass[j] for j in fa[mine].ravel())
+        ring, hs, nn, inv_near = slave_rule(fa, i, area, fn, hf, mass)
         ok = ~np.isin(fa, ring).any(axis=1) & (fn @ nn < SC.FACING)
         d = x[i] - x[fa[:, 0]]
         a11, a12, a22 = (e0 * e0).sum(1), (e0 * e1).sum(1), (e1 * e1).sum(1)
