@@ -15,3 +15,15 @@ def slave_rule(facets, i, size_now, fn, size_ref, mass):
     nn = (size_now[mine, None] * fn[mine]).sum(axis=0)
     return (np.unique(facets[mine]), size_ref[mine].mean(), nn / np.linalg.norm(nn),
             max(1 / mass[j] for j in facets[mine].ravel()))
+
+
+def force_error(sc, f, best, f_ref) -> float:
+    """Check one state of ``apply`` against the reference: the active facets equal; returns the
+    largest force difference over the reference's scale (``apply`` adds the forces to f_int, sign
+    -1), or 0 with ``f`` untouched to the bit when nothing is active."""
+    np.testing.assert_array_equal(sc.facet, best)
+    scale = np.abs(f_ref).max()
+    if scale > 0:
+        return float(np.abs(-f - f_ref).max() / scale)
+    assert not f.any()
+    return 0.0

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from detachwave.kernels import self_contact as SC
-from self_contact_rule import slave_rule
+from self_contact_rule import force_error, slave_rule
 
 H = 2.5e-4                                 # m, element size
 RHO = 1150.0                               # kg/m^3
@@ -92,12 +92,7 @@ def test_pairs_and_forces_match_the_brute_force_rule_with_the_list_kept():
         f = np.zeros_like(X)
         lists = SC.apply(X, u, f, 0.0, a, lists, fresh and k == 0)
         best, f_ref = reference(X, u, sc, mass)
-        np.testing.assert_array_equal(sc.facet, best)
-        scale = np.abs(f_ref).max()
-        if scale > 0:
-            worst = max(worst, np.abs(-f - f_ref).max() / scale)  # apply adds them to f_int (sign -1)
-        else:
-            assert not f.any()                          # nothing active: f untouched, to the bit
+        worst = max(worst, force_error(sc, f, best, f_ref))
         n_active += int(sc.state[SC.S_ACTIVE])
     assert worst < 1e-12
     assert n_active > 100                               # the check saw many pairs

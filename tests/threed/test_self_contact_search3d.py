@@ -14,7 +14,7 @@ import numpy as np
 
 from detachwave.kernels import self_contact as SC
 from detachwave.mesh.generate3d import block3d
-from self_contact_rule import slave_rule
+from self_contact_rule import force_error, slave_rule
 
 H = 5e-4                                   # m, element size
 RHO = 1150.0                               # kg/m^3
@@ -77,7 +77,7 @@ def test_pairs_and_forces_match_the_brute_force_rule_with_the_list_kept():
     n_lower = X.shape[0] // 2
     upper = np.arange(X.shape[0]) >= n_lower
     lists, fresh = SC.load_lists(a)
-    n_states, n_active, worst, sizes = 30, 0, 0.0, []
+    n_states, n_active, worst = 30, 0, 0.0
     for k in range(n_states):
         s = k / (n_states - 1)
         u = np.zeros_like(X)
@@ -89,14 +89,8 @@ def test_pairs_and_forces_match_the_brute_force_rule_with_the_list_kept():
         u += 0.08 * H * rng.standard_normal(u.shape) * s    # shaken
         f = np.zeros_like(X)
         lists = SC.apply(X, u, f, 0.0, a, lists, fresh and k == 0)
-        sizes.append(lists[1].size)
         best, f_ref = reference(X, u, sc, mass)
-        np.testing.assert_array_equal(sc.facet, best)
-        scale = np.abs(f_ref).max()
-        if scale > 0:
-            worst = max(worst, np.abs(-f - f_ref).max() / scale)   # apply adds them to f_int (sign -1)
-        else:
-            assert not f.any()
+        worst = max(worst, force_error(sc, f, best, f_ref))
         n_active += int(sc.state[SC.S_ACTIVE])
     assert worst < 1e-12
     assert n_active > 100                               # the check saw many pairs
