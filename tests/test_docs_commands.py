@@ -248,12 +248,16 @@ def test_own_video_page_on_a_real_cine(tmp_path):
 
 @pytest.mark.slow
 def test_own_video_page_comparison_with_a_simulation(tmp_path):
-    """Section 6: a (tiny) simulation, the recording, the side-by-side figure, the simulation
-    filmed as a TIR video and measured by the same pipeline."""
+    """Section 6: a (tiny) simulation, the recording, `detachwave compare` of the two, the
+    simulation filmed as a TIR video and measured by the same pipeline, compared with itself."""
     synthetic_recording(tmp_path)
     tiny_case(tmp_path)
-    done = run_page("own-video.md", tmp_path, slow=True)
-    assert any("median speed" in p.stdout for p in done.values())
+    run_page("own-video.md", tmp_path, slow=True)
+    rows = pd.read_csv(tmp_path / "my_comparison" / "compare.csv")
+    assert list(rows["kind"]) == ["simulation", "recording"]
+    assert list(rows["mirrored"]) == [False, True]          # the recording's glass runs along -x
+    assert rows["forward_fronts"].iloc[1] == 1              # the synthetic recording's one front
+    assert rows["forward_median_speed_m_s"].iloc[1] == pytest.approx(FRONT_SPEED, rel=0.02)
     # the filmed simulation starts at the start of sliding: 0.6 ms at 100 000 frames/s
     assert (tmp_path / "sliding_start_frame.txt").read_text().strip() == "60"
     filmed = _summary(tmp_path / "my_sim_video")

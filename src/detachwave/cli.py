@@ -23,7 +23,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 # modules that define `register(app: typer.Typer) -> None`
 COMMAND_MODULES = (
     "detachwave.run.commands",        # run, demo, config show, bench, verify
-    "detachwave.analysis.commands",   # analyze
+    "detachwave.analysis.commands",   # analyze, compare
     "detachwave.video.commands",      # video, hertz
     "detachwave.sweep.commands",      # sweep, report
     "detachwave.sweep.converge",      # converge

@@ -201,3 +201,29 @@ def test_shipped_demo_configs_and_the_estimate():
                              timeout=120)
         assert out.returncode == 0, out.stderr
         assert "Q4 elements" in out.stdout
+
+
+def test_bottom_pressure_separates_the_touching_part_from_the_patch():
+    """A patch |x| <= 1 mm with a 0.4 mm fold open inside it, 50 N/m on the touching 1.6 mm:
+    50 / 1.6e-3 = 31.25 kPa over the touching part, 50 / 2e-3 = 25 kPa over the patch (its width
+    from the kymograph's points, within one point spacing)."""
+    import xarray as xr
+
+    from detachwave.run.pendulum import bottom_pressure
+    t = np.arange(0.0, 2e-3, 1e-5)
+    dx = 2.5e-5
+    x = np.arange(-3e-3, 3e-3 + dx / 2, dx)
+    row = ((np.abs(x) <= 1e-3) & ~((x > 0.2e-3) & (x < 0.6e-3))).astype(float)
+    ds = xr.Dataset({"contact": (("time", "x"), np.tile(row, (t.size, 1))),
+                     "normal_force": ("time", np.full(t.size, 50.0)),
+                     "contact_length": ("time", np.full(t.size, 1.6e-3))},
+                    coords={"time": t, "x": x}, attrs={"pendulum_bottom_time": 1e-3, "dimension": 2})
+    b = bottom_pressure(ds)
+    assert b["pressure_touching"] == pytest.approx(50 / 1.6e-3, rel=1e-12)
+    assert b["patch"] == pytest.approx(2e-3, abs=dx)
+    assert b["pressure_patch"] == pytest.approx(25e3, rel=dx / 2e-3)
+    ds.attrs["dimension"] = 3
+    ds["contact_area"] = ("time", np.full(t.size, 2.0e-6))
+    b3 = bottom_pressure(ds)
+    assert b3["patch"] == pytest.approx(np.pi * 1e-6, rel=2 * dx / 2e-3)    # the disk of that diameter
+    assert b3["pressure_touching"] == pytest.approx(50 / 2.0e-6, rel=1e-12)

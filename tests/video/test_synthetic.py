@@ -60,3 +60,32 @@ def test_gap_video_through_the_pipeline(tmp_path):
     assert result.summary["sample_velocity_m_s"] == pytest.approx(2.0, rel=0.01)
     x0, _, x1, _ = result.summary["centre_line"]["x0_y0_x1_y1_px"]
     assert x1 < x0
+
+
+def test_gap_video_of_a_pendulum_pass_follows_the_glass_travel():
+    """A pass: the sample (a 2 mm patch at x = 0 of its own frame) over glass whose travel
+    s(t) = V t - a t^2 / 2 slows down. Seen from the glass, the patch centre sits where
+    x_cam + s(t) - s(t_bottom) = 0: the camera centre at the arc's lowest point."""
+    ds = gap_result(duration=4e-3)
+    t = ds["time"].values
+    gap = np.where(np.abs(ds["x"].values) < 1e-3, 0.0, 1.0)
+    ds["gap"] = (("time", "x"), np.tile(gap, (t.size, 1)), {"units": "m"})
+    V, a, bottom = 3.0, 400.0, 2e-3                        # m/s, m/s^2 (a 27 % slow-down), s
+    ds["substrate_displacement"] = ("time", V * t - 0.5 * a * t ** 2, {"units": "m"})
+    ds.attrs.update(loading_mode="pendulum", pendulum_bottom_time=bottom)
+    rendering = sy.GapRendering(camera=sy.Camera(frame_shape=(16, 200), blur_sigma_px=0.0, full_well=0.0))
+    frames = sy.gap_frames(ds, rendering).astype(float)
+    cam = rendering.camera
+    x_cam = (np.arange(200) - 100) * cam.pixel_size
+    travel = lambda s: V * s - 0.5 * a * s ** 2              # noqa: E731
+    for k in range(0, frames.shape[0], 50):
+        row = frames[k, 8] - frames[k, 8].min()
+        centre = (row * x_cam).sum() / row.sum()
+        tk = k / cam.frame_rate
+        # within a pixel (the camera samples the profile at pixel centres); a constant speed would
+        # be off by a t^2 / 2, up to 0.8 mm = 4 pixels at the ends
+        assert centre == pytest.approx(-(travel(tk) - travel(bottom)), abs=cam.pixel_size), k
+    ds.attrs["loading_mode"] = "two_step"                   # a two-step run keeps V (t - t_0)
+    row = sy.gap_frames(ds, rendering)[300, 8].astype(float)
+    row -= row.min()
+    assert (row * x_cam).sum() / row.sum() == pytest.approx(-2.0 * 300 / cam.frame_rate, abs=cam.pixel_size)

@@ -1,30 +1,14 @@
-"""``detachwave analyze RESULT.nc [-o DIR] [--overwrite]``: fronts.csv, summary.json, figures."""
+"""``detachwave analyze RESULT.nc [-o DIR] [--overwrite]``: fronts.csv, summary.json, figures; and
+``detachwave compare SOURCE ... -o DIR``: kymographs side by side (:mod:`detachwave.analysis.compare`)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import typer
 
+from detachwave.analysis.kymograph import open_kymograph
 from detachwave.errors import UserInputError
 from detachwave.plot.save import check_format, format_option
-
-
-def open_kymograph(path: Path):
-    """Open a kymograph-schema netCDF file (engine h5netcdf); UserInputError if it cannot be."""
-    import xarray as xr
-
-    from detachwave.analysis.kymograph import validate_kymograph
-    if not path.is_file():
-        raise UserInputError(f"{path}: no such file. 'detachwave analyze' needs a result file "
-                             "in the kymograph schema (e.g. runs/<case>/result.nc).")
-    try:
-        ds = xr.open_dataset(path, engine="h5netcdf")
-    except Exception as err:  # h5py/h5netcdf raise OSError, ValueError, ...
-        raise UserInputError(f"{path}: cannot be read as netCDF4/HDF5 ({type(err).__name__}: "
-                             f"{err}). Give a netCDF4 file written by detachwave or xarray "
-                             "(engine h5netcdf) with contact(time, x).") from None
-    validate_kymograph(ds, source=str(path))
-    return ds.load()
 
 
 def print_fronts(fronts, console=None) -> None:
@@ -75,6 +59,73 @@ def analyze_command(
     console.print(f"wrote {', '.join(p.name for p in paths)} to {paths[0].parent}")
 
 
+def _parse_range(text: str | None):
+    """``X0:X1`` (m) -> (X0, X1); None stays None. UserInputError if it is not two numbers."""
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in str(text).split(":"))
+    except ValueError:
+        raise UserInputError(f"--x-range {text!r}: give two positions in metres as X0:X1, e.g. "
+                             "--x-range -0.006:0.006") from None
+    return lo, hi
+
+
+def compare_command(
+    sources: list[Path] = typer.Argument(..., help="Run folders (result.nc), video run folders "
+                                         "(kymograph.nc) or kymograph-schema .nc files."),
+    out: Path = typer.Option(..., "-o", "--out", help="Output folder (created; refused if it holds files, "
+                             "unless --overwrite)."),
+    labels: str = typer.Option(None, "--labels", help="One label per source, comma-separated "
+                               "(default: the folder names)."),
+    align: str = typer.Option("contact", "--align", help="Time origin: contact (first frame with contact), "
+                              "sliding (the sliding_start_time attribute) or none."),
+    x_range: str = typer.Option(None, "--x-range", help="x window X0:X1 (m, sample frame; default: the "
+                                "sources' overlap)."),
+    duration: float = typer.Option(None, "--duration", help="Time window from the origin (s; default: the "
+                                   "sources' overlap)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an output folder detachwave wrote."),
+    figure_format: str = format_option(),
+) -> None:
+    """Kymographs of simulations and recordings side by side, the same analysis on each."""
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from detachwave.analysis.compare import check_options, common_window, compare, table
+    from detachwave.outdir import output_folder
+    from detachwave.plot.compare import compare_figure
+    from detachwave.plot.save import save_figure
+    figure_format = check_format(figure_format)
+    names = [s.strip() for s in labels.split(",")] if labels else None
+    window = _parse_range(x_range)
+    check_options(sources, names, align, window, duration)      # before any source is analysed
+    found = compare(sources, names, align)
+    x_window, t_window = common_window(found, window, duration)
+    rows = table(found)
+    with output_folder(out, overwrite=overwrite, command="compare") as folder:
+        figure = save_figure(compare_figure(found, x_window, t_window), folder / "compare", figure_format)
+        rows.to_csv(folder / "compare.csv", index=False)
+        record = {"align": align, "x_window_m": list(x_window), "time_window_s": list(t_window),
+                  "sources": json.loads(rows.to_json(orient="records"))}
+        (folder / "compare.json").write_text(json.dumps(record, indent=2) + "\n")
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=120)
+    view = Table(title=f"forward fronts (time from the {align} origin)", pad_edge=False)
+    for name in ("source", "kind", "V (m/s)", "forward", "rebound", "median (m/s)", "/c_R", "crossings (Hz)"):
+        view.add_column(name, justify="left" if name in ("source", "kind") else "right")
+    for r in rows.itertuples():
+        freq = "-" if r.crossing_frequency_Hz != r.crossing_frequency_Hz else \
+            f"{r.crossing_frequency_Hz:.4g} +- {r.crossing_frequency_se_Hz:.2g}"
+        view.add_row(r.label, r.kind, f"{r.sliding_velocity_m_s:.3g}", str(r.forward_fronts), str(r.rebound_fronts),
+                     f"{r.forward_median_speed_m_s:.3g}", f"{r.forward_median_over_c_R:.2f}", freq)
+    console.print(view)
+    console.print(f"wrote {figure.name}, compare.csv, compare.json to {figure.parent}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``analyze`` to the detachwave CLI."""
+    """Add ``analyze`` and ``compare`` to the detachwave CLI."""
     app.command("analyze")(analyze_command)
+    app.command("compare")(compare_command)

@@ -9,6 +9,7 @@ video. Optional attributes ``rayleigh_wave_speed``, ``shear_wave_speed``,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -190,3 +191,19 @@ def scratch_signal(ds: xr.Dataset, x0: float = 0.0) -> tuple[np.ndarray, np.ndar
     time, value = time[order], value[order]
     good = np.isfinite(value) & np.isfinite(time)
     return time[good], value[good], source
+
+
+def open_kymograph(path):
+    """Open a kymograph-schema netCDF file (engine h5netcdf); UserInputError if it cannot be."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserInputError(f"{path}: no such file. The analysis ('detachwave analyze', 'compare') needs a file "
+                             "in the kymograph schema (e.g. runs/<case>/result.nc).")
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf")
+    except Exception as err:  # h5py/h5netcdf raise OSError, ValueError, ...
+        raise UserInputError(f"{path}: cannot be read as netCDF4/HDF5 ({type(err).__name__}: "
+                             f"{err}). Give a netCDF4 file written by detachwave or xarray "
+                             "(engine h5netcdf) with contact(time, x).") from None
+    validate_kymograph(ds, source=str(path))
+    return ds.load()

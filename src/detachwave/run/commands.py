@@ -176,8 +176,9 @@ def register(app: typer.Typer) -> None:
             kymograph_png(ds, png, figure_format)
         typer.echo(f"kymograph: {png}")
         if pendulum:
-            from detachwave.run.pendulum import pass_figure
+            from detachwave.run.pendulum import describe_bottom, pass_figure
             typer.echo(f"pass: {pass_figure(ds, out / 'pendulum_pass', figure_format)}")
+            typer.echo(describe_bottom(ds))
         if sound:
             from detachwave.sound.commands import demo_sound
             demo_sound(ds, out, figure_format)

@@ -227,6 +227,46 @@ def provenance(arm: Arm) -> dict:
                 pendulum_bottom_time=arm.t_bottom)
 
 
+def bottom_pressure(ds, half_window: float = 1.0e-4) -> dict:
+    """The contact at the arc's lowest point, averaged over ``pendulum_bottom_time`` +-
+    ``half_window`` (s): the normal force (N/m in 2D, N in 3D), the touching length or area
+    (``contact_length`` / ``contact_area``: where the gap is below ``contact_gap``), the patch
+    (the extent of the kymograph's contact >= 0.5 along x, detached folds inside it included: in
+    2D its width, in 3D the disk of that diameter) and two mean pressures (Pa): over the
+    touching part, and over the patch (the nominal pressure, Hertz's mean pressure F / (2 a) or
+    F / (pi a^2)). Between detachment waves the touching part is a fraction of the patch, so the
+    first is the larger."""
+    t = np.asarray(ds["time"].values, float)
+    keep = np.abs(t - float(ds.attrs["pendulum_bottom_time"])) <= half_window
+    if not keep.any():
+        raise ValueError("no frame within the half window of the lowest point")
+    three_d = int(ds.attrs.get("dimension", 2)) == 3
+    x = np.asarray(ds["x"].values, float)
+    dx = float(x[1] - x[0]) if x.size > 1 else 0.0
+    rows = np.nan_to_num(np.asarray(ds["contact"].transpose("time", "x").values, float))[keep] >= 0.5
+    width = np.array([x[r].max() - x[r].min() + dx if r.any() else 0.0 for r in rows])
+    fn = float(np.mean(ds["normal_force"].values[keep]))
+    touching = float(np.mean(ds["contact_area" if three_d else "contact_length"].values[keep]))
+    patch = float(np.mean(np.pi * width ** 2 / 4 if three_d else width))
+    return {"normal_force": fn, "touching": touching, "patch": patch,
+            "pressure_touching": fn / touching if touching > 0 else np.nan,
+            "pressure_patch": fn / patch if patch > 0 else np.nan, "dimension": 3 if three_d else 2}
+
+
+def describe_bottom(ds) -> str:
+    """One line of :func:`bottom_pressure` for the demo's output."""
+    b = bottom_pressure(ds)
+    if b["dimension"] == 3:
+        sizes = f"touching {b['touching'] * 1e6:.3g} mm^2, patch {b['patch'] * 1e6:.3g} mm^2"
+        force = f"{b['normal_force']:.3g} N"
+    else:
+        sizes = f"touching {b['touching'] * 1e3:.3g} mm, patch {b['patch'] * 1e3:.3g} mm"
+        force = f"{b['normal_force']:.3g} N/m"
+    return (f"at the lowest point (+-0.1 ms): normal force {force}, {sizes}; mean pressure "
+            f"{b['pressure_touching'] / 1e3:.3g} kPa over the touching part, {b['pressure_patch'] / 1e3:.3g} kPa "
+            "over the patch")
+
+
 def pass_figure(ds, path, figure_format: str = "png"):
     """The pass at a glance: the sample's speed against the free arm's at the same angle (the
     closed form of its energy), and the contact forces, against time; into ``path`` (its suffix

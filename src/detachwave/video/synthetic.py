@@ -144,17 +144,38 @@ class GapRendering:
     camera: Camera = field(default_factory=lambda: Camera(frame_shape=(64, 256)))
 
 
+def glass_travel(ds):
+    """``s(t)`` (m): how far the glass has moved along +x under the sample since the result's first
+    frame, the shift from the result's (sample) frame to the glass's. A two-step run slides at
+    the constant ``sliding_velocity`` (``V (t - t_0)``, as before the pendulum existed); a pendulum
+    pass (``loading_mode = "pendulum"``) at the arm's own speed, so its ``substrate_displacement(time)``
+    (the glass's travel relative to the sample) is followed, from the arc's lowest point
+    (``pendulum_bottom_time``): the camera looks where the sample passes lowest, as in the
+    experiment, and the patch crosses the field of view from one side to the other."""
+    t_sim = np.asarray(ds["time"], float)
+    if ds.attrs.get("loading_mode") == "pendulum" and "substrate_displacement" in ds:
+        s = np.asarray(ds["substrate_displacement"], float)
+        bottom = float(ds.attrs.get("pendulum_bottom_time", t_sim[0]))
+        s0 = float(np.interp(bottom, t_sim, s))
+        return lambda t: float(np.interp(t, t_sim, s) - s0)
+    v = float(ds.attrs.get("sliding_velocity", 0.0))
+    return lambda t: v * (t - t_sim[0])
+
+
 def gap_frames(ds, rendering: GapRendering = GapRendering()) -> np.ndarray:
     """Camera frames (n, rows, cols) of a result's ``gap(time, x)``; see the module docstring."""
     cam = rendering.camera
     t_sim, x_sim = np.asarray(ds["time"], float), np.asarray(ds["x"], float)
     gap = np.asarray(ds["gap"].transpose("time", "x"), float)
+    gap = np.where(np.isnan(gap), 1.0, gap)   # no surface there (a pass's grid beyond the body): 1 m, dark
     times = np.arange(t_sim[0], t_sim[-1] + 1e-15, 1.0 / cam.frame_rate)
-    v = float(ds.attrs.get("sliding_velocity", 0.0)) if rendering.frame == "glass" else 0.0
+    travel = glass_travel(ds) if rendering.frame == "glass" else (lambda t: 0.0)
     rows, cols = cam.frame_shape
     x_cam = (np.arange(cols) - cols / 2) * cam.pixel_size
-    xs = np.where(gap <= 0, x_sim, np.nan)
-    width = float(np.nanmax(np.nanmax(xs, axis=1) - np.nanmin(xs, axis=1))) if np.isfinite(xs).any() \
+    touching = gap <= 0
+    frames = touching.any(axis=1)            # frames with contact (a pendulum pass has none at first)
+    xs = np.where(touching[frames], x_sim, np.nan)
+    width = float(np.max(np.nanmax(xs, axis=1) - np.nanmin(xs, axis=1))) if frames.any() \
         else 10 * cam.pixel_size
     band = _box_cover(-width / 2, width / 2, (np.arange(rows) - rows / 2)[:, None] * cam.pixel_size, cam.pixel_size)
     rng = np.random.default_rng(cam.seed)
@@ -163,7 +184,7 @@ def gap_frames(ds, rendering: GapRendering = GapRendering()) -> np.ndarray:
         k = int(np.clip(np.searchsorted(t_sim, t) - 1, 0, t_sim.size - 2))
         w = np.clip((t - t_sim[k]) / (t_sim[k + 1] - t_sim[k]), 0, 1)
         g = (1 - w) * gap[k] + w * gap[k + 1]
-        profile = np.interp(x_cam + v * (t - t_sim[0]), x_sim, np.exp(-np.clip(g, 0, None) / rendering.depth),
+        profile = np.interp(x_cam + travel(t), x_sim, np.exp(-np.clip(g, 0, None) / rendering.depth),
                             left=0.0, right=0.0)
         out.append(expose(band * profile[None, :], cam, rng))
     return np.stack(out)
