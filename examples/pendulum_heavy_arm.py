@@ -21,6 +21,8 @@ Usage::
 
     python examples/pendulum_heavy_arm.py -o runs/heavy_arm                 # 0.1 mm (~2 min on one core)
     python examples/pendulum_heavy_arm.py -o runs/heavy_arm --sizes 1e-4,5e-5
+    python examples/pendulum_heavy_arm.py -o runs/heavy_arm_deep --sizes 1e-4,5e-5 --interference 1e-3 \
+        --arm-length 2 --depth-fraction 0.95                                   # the demo's depth
 
 Runs that exist (``OUT/<case>/h<size>mm/result.nc``) are reused. Writes ``OUT/heavy_arm.csv`` and
 ``OUT/heavy_arm.md``; docs/pendulum.md gives the table. Runs against the installed package.
@@ -50,6 +52,12 @@ TOLERANCE = {"forward_median_speed": 0.03, "rebound_median_speed": 0.05, "crossi
 def half_window() -> float:
     """w (s): the half-length of the near-constant-depth window around the lowest point."""
     return math.sqrt(2 * ARM_LENGTH * (1 - DEPTH_FRACTION) * INTERFERENCE) / SPEED
+
+
+def configure(arm_length: float, interference: float, depth_fraction: float) -> None:
+    """Set the case (the module's constants) from the command line."""
+    global ARM_LENGTH, INTERFERENCE, DEPTH_FRACTION
+    ARM_LENGTH, INTERFERENCE, DEPTH_FRACTION = arm_length, interference, depth_fraction
 
 
 def overrides(case: str, h: float) -> list[str]:
@@ -126,7 +134,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--out", type=Path, required=True)
     ap.add_argument("--sizes", default="1e-4", help="element sizes at the contact (m), comma-separated")
+    ap.add_argument("--interference", type=float, default=INTERFERENCE, help="d (m): the pass's depth at "
+                    "its lowest point and the two-step indentation")
+    ap.add_argument("--arm-length", type=float, default=ARM_LENGTH, help="L (m)")
+    ap.add_argument("--depth-fraction", type=float, default=DEPTH_FRACTION, help="the window: rigid depth "
+                    "above this fraction of d")
     args = ap.parse_args()
+    configure(args.arm_length, args.interference, args.depth_fraction)
     rows = []
     for h in (float(s) for s in args.sizes.split(",")):
         measured = {}

@@ -116,3 +116,27 @@ def test_the_command_writes_its_files_and_refuses_bad_input(tmp_path, capsys):
         assert main(["compare", *args, "-o", str(tmp_path / f"bad{k}")]) == 2, args
         assert message in capsys.readouterr().err, args
         assert not (tmp_path / f"bad{k}").exists()
+
+
+def test_the_figure_shares_its_axes_and_clips_nothing(tmp_path):
+    """Panels on the same x and t limits (the window), one colour bar, and every axes, legend and
+    title inside the figure (1 px), with long labels too."""
+    from detachwave.plot.compare import compare_figure
+    paths, _ = scene_pair(tmp_path)
+    sources = cmp.compare(paths, labels=["a simulation with a rather long label, to be shortened", "camera"])
+    x_window, t_window = cmp.common_window(sources)
+    fig = compare_figure(sources, x_window, t_window)
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(panels) == 2 and len(fig.axes) == 3
+    for ax in panels:
+        assert ax.get_xlim() == pytest.approx((1e3 * x_window[0], 1e3 * x_window[1]))
+        assert ax.get_ylim() == pytest.approx((1e3 * t_window[0], 1e3 * t_window[1]))
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    W, H = fig.bbox.width, fig.bbox.height
+    boxes = [ax.get_tightbbox(renderer) for ax in fig.axes] + [lg.get_window_extent(renderer) for lg in fig.legends]
+    assert fig.legends and all(b.x0 >= -1 and b.y0 >= -1 and b.x1 <= W + 1 and b.y1 <= H + 1 for b in boxes)
+    # the x window is where the sources touch, with a margin: not the whole kymograph
+    extent = cmp.contact_extent(sources[0].ds)
+    assert x_window[0] < extent[0] and x_window[1] > extent[1]
+    assert x_window[1] - x_window[0] <= 1.5 * (extent[1] - extent[0]) + 1e-12
