@@ -63,8 +63,10 @@ def test_frame_mirrors_the_fit_and_moves_the_time_attributes():
                        syn.frame_times(PERIOD, CAMERA_DT), dx=CAMERA_DX, sliding_start_time=1e-4)[0]
     fronts = pd.DataFrame({"t_start": [2e-4], "t_end": [4e-4], "x_start": [1e-3], "x_end": [-2e-3],
                            "fit_coefficients": ["5.0 -15.0 0.001"]})
+    ds.attrs["wall_time"] = 12.5                       # a duration (s): stays
     out, moved = cmp.frame(ds, fronts, origin=1e-4, mirror=True)
     assert out.attrs["sliding_start_time"] == pytest.approx(0.0, abs=1e-15)
+    assert out.attrs["wall_time"] == 12.5
     assert out.attrs["sliding_velocity"] == pytest.approx(-V)
     assert np.all(np.diff(out["x"].values) > 0) and out["x"].values[0] == pytest.approx(-ds["x"].values[-1])
     assert moved["t_start"][0] == pytest.approx(1e-4) and moved["x_end"][0] == pytest.approx(2e-3)

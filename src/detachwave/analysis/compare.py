@@ -33,6 +33,9 @@ from detachwave.errors import UserInputError
 ALIGNMENTS = ("contact", "sliding", "none")
 CONTACT_LEVEL = 0.5          # a point is in contact where contact >= this (the analysis' threshold)
 KYMOGRAPH_FILES = ("kymograph.nc", "result.nc")   # what a folder is searched for, in this order
+# the attributes that are instants of the run (s), moved with the time origin (durations such as
+# wall_time are not)
+INSTANTS = ("indentation_end_time", "sliding_start_time", "pendulum_touch_time", "pendulum_bottom_time")
 EXTENT_MARGIN = 0.25         # the default x window: the contact's extent and a quarter of it each side
 
 
@@ -139,13 +142,14 @@ def _mirror_fronts(fronts: pd.DataFrame) -> pd.DataFrame:
 
 def frame(ds: xr.Dataset, fronts: pd.DataFrame, origin: float, mirror: bool) -> tuple[xr.Dataset, pd.DataFrame]:
     """``ds`` and its ``fronts`` with t -> t - origin and, if ``mirror``, x -> -x (and the
-    substrate's velocity negated). The time attributes (``*_time``) move with the origin."""
+    substrate's velocity negated). The instants among the attributes (:data:`INSTANTS`) move with
+    the origin."""
     out = ds.assign_coords(time=ds["time"] - origin)
     out["time"].attrs = dict(ds["time"].attrs)
     attrs = dict(ds.attrs)
-    for key, value in ds.attrs.items():
-        if key.endswith("_time") and isinstance(value, (int, float, np.floating)) and key != "frame_interval":
-            attrs[key] = float(value) - origin
+    for key in INSTANTS:
+        if key in attrs:
+            attrs[key] = float(attrs[key]) - origin
     fronts = fronts.copy()
     for name in ("t_start", "t_end"):
         if name in fronts:
