@@ -38,6 +38,7 @@ import pandas as pd
 
 import detachwave as dw
 from detachwave.analysis import analyze
+from detachwave.sweep.document import markdown_table
 
 ARM_LENGTH = 5.0           # m: a flat arc (the paper's arm is 0.63 m)
 ARM_MASS = 1.0e6           # kg per metre of depth: the speed changes by ~1e-7 of V over the pass
@@ -117,19 +118,6 @@ def measure(ds, case: str) -> dict:
     return row
 
 
-def markdown(table: pd.DataFrame) -> str:
-    """The table as a Markdown table (4 significant digits; blanks for NaN)."""
-    def cell(v):
-        if isinstance(v, (bool, np.bool_)):
-            return "yes" if v else "no"
-        if isinstance(v, float):
-            return "" if math.isnan(v) else f"{v:.4g}"
-        return str(v)
-    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
-    return "\n".join(lines) + "\n"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--out", type=Path, required=True)
@@ -161,7 +149,7 @@ def main() -> None:
     table = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out / "heavy_arm.csv", index=False)
-    (args.out / "heavy_arm.md").write_text(markdown(table))
+    (args.out / "heavy_arm.md").write_text(markdown_table(table) + "\n")
     print(table.to_string(index=False))
 
 

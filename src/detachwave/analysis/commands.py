@@ -93,14 +93,14 @@ def compare_command(
     from rich.console import Console
     from rich.table import Table
 
-    from detachwave.analysis.compare import check_options, common_window, compare, table
+    from detachwave.analysis.compare import check_window, common_window, compare, table
     from detachwave.outdir import output_folder
     from detachwave.plot.compare import compare_figure
     from detachwave.plot.save import save_figure
     figure_format = check_format(figure_format)
     names = [s.strip() for s in labels.split(",")] if labels else None
     window = _parse_range(x_range)
-    check_options(sources, names, align, window, duration)      # before any source is analysed
+    check_window(window, duration)          # before any source is analysed (compare checks the rest first)
     found = compare(sources, names, align)
     x_window, t_window = common_window(found, window, duration)
     rows = table(found)

@@ -179,6 +179,14 @@ def load(path, label: str | None = None, align: str = "contact") -> Source:
     return Source(name, file, framed, fronts, analysis, origin, mirror)
 
 
+def check_window(x_range=None, duration=None) -> None:
+    """Refuse an x window (m) that is not increasing and a duration (s) that is not positive."""
+    if x_range is not None and not float(x_range[1]) > float(x_range[0]):
+        raise UserInputError(f"--x-range {x_range[0]}:{x_range[1]}: X1 must be larger than X0 (m).")
+    if duration is not None and not float(duration) > 0:
+        raise UserInputError(f"--duration {duration}: must be > 0 (s from the time origin).")
+
+
 def check_options(paths, labels=None, align: str = "contact", x_range=None, duration=None) -> list[Path]:
     """Refuse bad options before any source is analysed; returns the sources' kymograph files."""
     paths = list(paths)
@@ -189,10 +197,7 @@ def check_options(paths, labels=None, align: str = "contact", x_range=None, dura
                              "source, comma-separated, in the order of the sources.")
     if align not in ALIGNMENTS:
         raise UserInputError(f"--align {align!r}: choose one of {', '.join(ALIGNMENTS)}.")
-    if x_range is not None and not float(x_range[1]) > float(x_range[0]):
-        raise UserInputError(f"--x-range {x_range[0]}:{x_range[1]}: X1 must be larger than X0 (m).")
-    if duration is not None and not float(duration) > 0:
-        raise UserInputError(f"--duration {duration}: must be > 0 (s from the time origin).")
+    check_window(x_range, duration)
     files = [resolve(p) for p in paths]
     if len({str(f.resolve()) for f in files}) < len(files):
         raise UserInputError("compare: a source is given twice.")
@@ -220,7 +225,7 @@ def common_window(sources, x_range=None, duration=None) -> tuple[tuple[float, fl
     is ever in contact and a quarter of that extent each side (or ``x_range``); t (s) the
     overlap of their times after framing, from the latest first frame to the earliest last one
     (or from 0, the origin, to ``duration``). UserInputError if they do not overlap."""
-    check_options([s.path for s in sources], None, "none", x_range, duration)
+    check_window(x_range, duration)
     if x_range is None:
         lo = max(float(s.ds["x"].min()) for s in sources)
         hi = min(float(s.ds["x"].max()) for s in sources)
