@@ -5,6 +5,12 @@ front-crossing frequency and the median front speed, and whether the gmsh mesh's
 (docs/own-sample.md, section 8).
 
     NUMBA_NUM_THREADS=1 python benchmarks/demo_mesh_noise.py -o noise [--seeds 8] [--mesh-seeds 4]
+    NUMBA_NUM_THREADS=1 python benchmarks/demo_mesh_noise.py -o noise-full --full [--cases builtin,gmsh]
+
+``--full`` does the same for ``detachwave demo`` itself (0.1 mm at the contact, its full loading)
+and the gmsh half-disk at 0.1 mm; ``--cases`` runs a comma-separated subset (``builtin``, ``msh``,
+``inp``, ``perturb``, ``perturbmesh``, ``gmsh``), so that two processes can share the cases, each
+appending to the folder's rows.jsonl; ``--summary`` only prints the comparison of the rows there.
 
 Cases (each a run folder under the output folder, analysed as `detachwave demo --quick` is):
 
@@ -35,7 +41,7 @@ import numpy as np
 PARTS = Path(__file__).resolve().parents[1] / "examples" / "parts"
 
 
-def run_case(out: Path, case: str, seed: int = 0) -> dict:
+def run_case(out: Path, case: str, seed: int = 0, quick: bool = True) -> dict:
     import meshio
 
     import detachwave as dw
@@ -44,7 +50,7 @@ def run_case(out: Path, case: str, seed: int = 0) -> dict:
     from detachwave.run.demo import demo_base
     from detachwave.run.procedure import simulate
 
-    base = demo_base(quick=True)
+    base = demo_base(quick=quick)
     builtin = dw.load_config(base=base)
     mesh = build_mesh(builtin.geometry)
     as_mesh = ['geometry.kind="mesh"', f"geometry.element_size_contact={builtin.geometry.element_size_contact}"]
@@ -71,7 +77,9 @@ def run_case(out: Path, case: str, seed: int = 0) -> dict:
     elif case == "gmsh":
         sys.path.insert(0, str(PARTS))
         import half_disk
-        msh, _ = half_disk.build(out / "gmsh_part", 0.2, 1.0, 24.0)      # mm: the quick demo's sizes
+        h = builtin.geometry.element_size_contact * 1e3                  # mm: the demo's own sizes
+        msh, _ = half_disk.build(out / "gmsh_part", h, builtin.geometry.element_size_far * 1e3,
+                                 builtin.geometry.fine_zone_width * 1e3)
         simulate(dw.load_config(base=base, overrides=as_mesh + [f'geometry.mesh_file="{msh}"',
                                                                 'geometry.mesh_units="mm"']),
                  run, progress=False, overwrite=True)
@@ -94,34 +102,61 @@ def bit_identical(a: Path, b: Path) -> list[str]:
             and not np.array_equal(x[k].values, y[k].values, equal_nan=x[k].dtype.kind == "f")]
 
 
+def summarize(out: Path) -> None:
+    """Print the bit-for-bit check of the round trips and where the gmsh run lies in the noise."""
+    rows = {}
+    for line in (out / "rows.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        rows[r["case"]] = r                                    # the last row of a case wins
+    for fmt in ("msh", "inp"):
+        if fmt in rows and "builtin" in rows:
+            differ = bit_identical(out / "builtin", out / fmt)
+            print(f"{fmt} round trip: " + ("bit-identical to the built-in run" if not differ else f"differs in {differ}"))
+    noise = [r for c, r in rows.items() if c == "builtin" or c.startswith("perturb") and not c.startswith("perturbmesh")]
+    mesh = [r for c, r in rows.items() if c.startswith("perturbmesh")]
+    if "gmsh" not in rows or not noise:
+        return
+    g = rows["gmsh"]
+    for key in ("forward_fronts", "crossing_frequency", "median_speed"):
+        v = [r[key] for r in noise]
+        line = (f"{key}: round-off noise {min(v):.6g} .. {max(v):.6g} ({len(v)} runs); gmsh {g[key]:.6g} "
+                + ("inside" if min(v) <= g[key] <= max(v) else "outside"))
+        if mesh:
+            w = [r[key] for r in mesh]
+            line += f"; 1 % of h meshes {min(w):.6g} .. {max(w):.6g}"
+        print(line)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-o", "--out", type=Path, default=Path("demo-mesh-noise"))
     ap.add_argument("--seeds", type=int, default=8, help="round-off perturbations (1e-9 R)")
     ap.add_argument("--mesh-seeds", type=int, default=4, help="mesh perturbations (1 %% of h)")
+    ap.add_argument("--full", action="store_true", help="detachwave demo (0.1 mm) instead of demo --quick")
+    ap.add_argument("--cases", default="builtin,msh,inp,perturb,perturbmesh,gmsh",
+                    help="comma-separated subset of the cases")
+    ap.add_argument("--first-seed", type=int, default=1, help="first seed of the perturbations")
+    ap.add_argument("--summary", action="store_true", help="only print the comparison of rows.jsonl")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    cases = ([("builtin", 0), ("msh", 0), ("inp", 0)] + [("perturb", s) for s in range(1, a.seeds + 1)]
-             + [("perturbmesh", s) for s in range(1, a.mesh_seeds + 1)] + [("gmsh", 0)])
-    rows = []
+    if a.summary:
+        summarize(a.out)
+        return
+    chosen = a.cases.split(",")
+    seeds = range(a.first_seed, a.first_seed + a.seeds)
+    mesh_seeds = range(a.first_seed, a.first_seed + a.mesh_seeds)
+    cases = ([(c, 0) for c in ("builtin", "msh", "inp") if c in chosen]
+             + [("perturb", s) for s in seeds if "perturb" in chosen]
+             + [("perturbmesh", s) for s in mesh_seeds if "perturbmesh" in chosen]
+             + [("gmsh", 0)] * ("gmsh" in chosen))
     for case, seed in cases:
-        r = run_case(a.out, case, seed)
-        rows.append(r)
+        r = run_case(a.out, case, seed, quick=not a.full)
         with open(a.out / "rows.jsonl", "a") as f:
             f.write(json.dumps(r) + "\n")
         print(f"{r['case']:14s} forward fronts {r['forward_fronts']:3d}   crossings {r['crossing_frequency']:7.1f} "
               f"+- {r['crossing_uncertainty']:5.0f} Hz ({r['crossings']})   median speed {r['median_speed']:.2f} m/s",
               flush=True)
-    for fmt in ("msh", "inp"):
-        differ = bit_identical(a.out / "builtin", a.out / fmt)
-        print(f"{fmt} round trip: " + ("bit-identical to the built-in run" if not differ else f"differs in {differ}"))
-    noise = [r for r in rows if r["case"] == "builtin" or r["case"].startswith("perturb") and
-             not r["case"].startswith("perturbmesh")]
-    for key in ("forward_fronts", "crossing_frequency", "median_speed"):
-        v = [r[key] for r in noise]
-        g = next(r[key] for r in rows if r["case"] == "gmsh")
-        print(f"{key}: round-off noise {min(v):.6g} .. {max(v):.6g}; gmsh {g:.6g} "
-              + ("inside" if min(v) <= g <= max(v) else "outside"))
+    summarize(a.out)
 
 
 if __name__ == "__main__":
