@@ -35,3 +35,43 @@ def spec_dir(tmp_path) -> Path:
 def make_spec():
     """:func:`write_spec` as a fixture."""
     return write_spec
+
+
+# the preset of the tiny plan: the [set] of tests/sweep/conftest.py's tiny sweeps (its mesh and
+# times, about a second per run) goes in where {tiny_set} stands
+TINY_PRESET = """\
+name = "tiny"
+description = "test plan"
+
+{tiny_set}
+[reference]
+study = "E"
+"material.youngs_modulus" = 1.0e6
+"loading.sliding_velocity" = 2.0
+
+[studies.E]
+[studies.E.axes]
+"material.youngs_modulus" = [1.0e6, 2.0e6]
+"loading.sliding_velocity" = [2.0, 4.0]
+
+[studies.rho]
+[studies.rho.axes]
+"material.density" = [1150.0, 2300.0]
+
+[studies.3d]
+skip = true
+[studies.3d.axes]
+"material.youngs_modulus" = [1.0e6]
+"""
+
+
+def write_tiny_preset(folder: Path) -> str:
+    """The tiny preset's text (``TINY_PRESET``), with the [set] block of the tiny sweeps."""
+    sweep = write_spec(folder, '"material.density" = [1150.0]', name="probe.toml").read_text()
+    return TINY_PRESET.replace("{tiny_set}", sweep[sweep.index("[set]"):sweep.index("[axes]")].strip())
+
+
+@pytest.fixture(scope="session")
+def tiny_preset():
+    """:func:`write_tiny_preset` as a fixture: ``tiny_preset(folder)`` is the preset's text."""
+    return write_tiny_preset

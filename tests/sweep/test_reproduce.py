@@ -15,32 +15,6 @@ from detachwave.sweep import reproduce as rp
 from detachwave.sweep import reproduce_figures as rf
 from detachwave.sweep import store
 
-# the preset of the tiny plan: the [set] of tests/sweep/conftest.py's tiny sweeps (its mesh and
-# times, about a second per run) goes in where {tiny_set} stands
-TINY = """\
-name = "tiny"
-description = "test plan"
-
-{tiny_set}
-[reference]
-study = "E"
-"material.youngs_modulus" = 1.0e6
-"loading.sliding_velocity" = 2.0
-
-[studies.E]
-[studies.E.axes]
-"material.youngs_modulus" = [1.0e6, 2.0e6]
-"loading.sliding_velocity" = [2.0, 4.0]
-
-[studies.rho]
-[studies.rho.axes]
-"material.density" = [1150.0, 2300.0]
-
-[studies.3d]
-skip = true
-[studies.3d.axes]
-"material.youngs_modulus" = [1.0e6]
-"""
 CLAIM_FIELDS = ("claim", "paper", "measured", "interval_95", "verdict", "mesh", "subsets", "evidence")
 
 
@@ -66,16 +40,10 @@ def test_packaged_presets_resolve_every_run():
     assert len(quick["3d"]) == 1 and sum(map(len, quick.values())) <= 10
 
 
-def _tiny_preset(folder, make_spec):
-    """The tiny preset's text, with the [set] block of the tiny sweeps (conftest.py)."""
-    sweep = make_spec(folder, '"material.density" = [1150.0]', name="probe.toml").read_text()
-    return TINY.replace("{tiny_set}", sweep[sweep.index("[set]"):sweep.index("[axes]")].strip())
-
-
-def test_bad_presets_are_refused(tmp_path, make_spec):
+def test_bad_presets_are_refused(tmp_path, tiny_preset):
     from detachwave.errors import UserInputError
 
-    text = _tiny_preset(tmp_path, make_spec)
+    text = tiny_preset(tmp_path)
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace('"material.density"', '"material.densty"'))
     with pytest.raises(UserInputError, match="densty"):
@@ -99,10 +67,10 @@ def test_dry_run_prints_the_estimated_cost(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def tiny(tmp_path_factory, make_spec):
+def tiny(tmp_path_factory, tiny_preset):
     root = tmp_path_factory.mktemp("reproduce")
     preset = root / "tiny.toml"
-    preset.write_text(_tiny_preset(root, make_spec))
+    preset.write_text(tiny_preset(root))
     out = root / "out"
     start = time.perf_counter()
     rc = main(["reproduce", "-o", str(out), "--preset", str(preset), "--workers", "2", "--no-progress"])

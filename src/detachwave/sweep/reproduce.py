@@ -21,6 +21,11 @@ Layout of DIR::
     reproduction.md         the page: claims, exponents, master curve, figures, commands
     reproduction.json       the numbers of the page (claims, exponents, master curve)
     reproduction/           its figures
+
+With ``--levels N`` (:mod:`detachwave.sweep.reproduce_levels`) DIR holds ``level0/`` ...
+``level<N-1>/``, each laid out as above at its element size, and DIR/reproduction.md(.json),
+DIR/reproduction/ compare them (claims, exponents and runs under refinement); ``--studies``
+runs a subset of the preset's studies.
 """
 from __future__ import annotations
 
@@ -299,22 +304,68 @@ def run_studies(preset: Preset, out_dir: Path, *, workers: int | None = None,
 def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
               workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
               progress: bool = True, figure_format: str = "png", security=None,
-              command: str | None = None) -> tuple[Path, list[StudyOutcome]]:
+              command: str | None = None, levels: int = 1, ratio: float = 2.0,
+              studies: list[str] | None = None) -> tuple[Path, list[StudyOutcome]]:
     """The whole study into ``out_dir`` (prepared by the caller, :mod:`detachwave.outdir`):
-    the runs, the studies' reports, then DIR/reproduction.md; returns its path and the outcomes."""
+    the runs, the studies' reports, then DIR/reproduction.md; returns its path and the outcomes.
+    With ``levels`` > 1 every study runs at that many mesh levels, each level a reproduction
+    folder DIR/level<k>, and DIR/reproduction.md compares them
+    (:mod:`detachwave.sweep.reproduce_levels`); ``studies`` runs a subset of the preset's."""
+    from detachwave.sweep import reproduce_levels as L
     from detachwave.sweep.reproduce_figures import write_page
 
-    parsed = load_preset(preset, quick=quick)
+    L.check_levels(levels, ratio)
+    parsed = L.select_studies(load_preset(preset, quick=quick), studies)
     out_dir = Path(out_dir)
-    outcomes = run_studies(parsed, out_dir, workers=workers, scheduler=scheduler,
-                           retry_failed=retry_failed, progress=progress,
-                           figure_format=figure_format, security=security)
     command = command or (f"detachwave reproduce -o {out_dir} --preset {parsed.name}"
-                          + (" --quick" if quick else ""))
-    full = tuple(cost_lines(load_preset(parsed.source, quick=False), workers))
-    page = write_page(parsed, out_dir, outcomes, figure_format=figure_format, command=command,
-                      full_cost=full)
-    return page, outcomes
+                          + (" --quick" if quick else "")
+                          + (f" --studies {','.join(studies)}" if studies else "")
+                          + (f" --levels {levels} --ratio {ratio:g}" if levels > 1 else ""))
+    full = tuple(cost_lines(L.select_studies(load_preset(parsed.source, quick=False), studies), workers))
+    if levels == 1:
+        outcomes = run_studies(parsed, out_dir, workers=workers, scheduler=scheduler,
+                               retry_failed=retry_failed, progress=progress,
+                               figure_format=figure_format, security=security)
+        page = write_page(parsed, out_dir, outcomes, figure_format=figure_format, command=command,
+                          full_cost=full)
+        return page, outcomes
+    check_levels_state(parsed, out_dir, levels, ratio)
+    presets = [L.refine(parsed, k, ratio) for k in range(levels)]
+    pages, every = [], []
+    for k, level in enumerate(presets):
+        folder = L.level_folder(out_dir, k)
+        folder.mkdir(exist_ok=True)
+        if progress:
+            print(f"reproduce: mesh level {k} -> {folder}", flush=True)
+        outcomes = run_studies(level, folder, workers=workers, scheduler=scheduler,
+                               retry_failed=retry_failed, progress=progress,
+                               figure_format=figure_format, security=security)
+        pages.append(write_page(level, folder, outcomes, figure_format=figure_format,
+                                command=command + f" (level {k})", full_cost=full))
+        every += outcomes
+    page = L.write_levels_page(presets, out_dir, pages, figure_format=figure_format, command=command)
+    return page, every
+
+
+def check_levels_state(preset: Preset, out_dir: Path, levels: int, ratio: float) -> None:
+    """Refuse to continue, in ``out_dir``, a study of other levels, ratio or preset."""
+    from detachwave.sweep import store
+
+    path = Path(out_dir) / STATE
+    mine = {"preset": preset.name, "digest": preset.digest, "quick": preset.quick,
+            "levels": levels, "ratio": float(ratio)}
+    record = store.read_json(path)
+    if record is not None and any(record.get(k) != v for k, v in mine.items() if k != "preset"):
+        raise UserInputError(f"'{out_dir}' holds the reproduction study of preset '{record.get('preset')}'"
+                             f" at --levels {record.get('levels', 1)} --ratio {record.get('ratio', '-')}"
+                             + (" --quick" if record.get("quick") else "") + f" (digest {record.get('digest')}); "
+                             f"this command asks for preset '{preset.name}' at --levels {levels} --ratio "
+                             f"{ratio:g}" + (" --quick" if preset.quick else "") + f" (digest {preset.digest}). "
+                             "Continue it with the same options, write this one to a new -o DIR, or pass "
+                             "--overwrite to replace the folder")
+    if record is None:
+        store.write_json_atomic(path, {**mine, "source": str(preset.source), "preset_text": preset.text,
+                                       "started": store.now()})
 
 
 # ---- the command ----------------------------------------------------------------------------------
@@ -335,21 +386,32 @@ def register(app) -> None:
             scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running dask scheduler."),
             retry_failed: bool = typer.Option(False, "--retry-failed", help="Rerun runs that failed before."),
             no_progress: bool = typer.Option(False, "--no-progress", help="No progress bars."),
+            levels: int = typer.Option(1, "--levels", help="Mesh levels: every study also at h / ratio, h / ratio^2, ... (DIR/level<k>); the page compares them."),
+            ratio: float = typer.Option(2.0, "--ratio", help="Refinement ratio of the element size at the contact between levels (> 1)."),
+            studies: Optional[str] = typer.Option(None, "--studies", help="Comma-separated subset of the preset's studies (e.g. E,rho)."),
             figure_format: str = format_option()) -> None:
         """The paper's figures, sweeps, master curve and claims from runs: DIR/reproduction.md."""
         from detachwave.outdir import output_folder
+        from detachwave.sweep import reproduce_levels as L
 
         figure_format = check_format(figure_format)
-        parsed = load_preset(preset, quick=quick)         # checked before any folder is made
+        L.check_levels(levels, ratio)
+        names = [n.strip() for n in studies.split(",") if n.strip()] if studies is not None else None
+        if studies is not None and not names:
+            raise UserInputError("--studies is empty: give a comma-separated subset of the preset's studies")
+        parsed = L.select_studies(load_preset(preset, quick=quick), names)   # checked before any folder is made
         if dry_run:
-            typer.echo(f"preset '{parsed.name}'" + (" --quick" if quick else "") + f" ({parsed.source})")
-            for line in cost_lines(parsed, workers):
-                typer.echo(line)
+            for k in range(levels):
+                level = L.refine(parsed, k, ratio)
+                typer.echo(f"preset '{level.name}'" + (" --quick" if quick else "") + f" ({parsed.source})")
+                for line in cost_lines(level, workers):
+                    typer.echo(line)
             return
         with output_folder(out, overwrite=overwrite, resume=not overwrite, command="reproduce"):
             page, outcomes = reproduce(preset, out, quick=quick, workers=workers, scheduler=scheduler,
                                        retry_failed=retry_failed, progress=not no_progress,
-                                       figure_format=figure_format)
+                                       figure_format=figure_format, levels=levels, ratio=ratio,
+                                       studies=names)
         failed = sum(o.failed for o in outcomes)
         for o in outcomes:
             typer.echo(f"study {o.name}: {o.total} runs, {o.done} run now, {o.skipped} skipped, "
