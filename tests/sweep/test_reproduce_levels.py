@@ -58,6 +58,26 @@ def test_select_studies_keeps_the_presets_order_and_refuses_unknown_names():
         L.select_studies(paper, ["E", "zz"])
 
 
+def test_only_keeps_a_slice_of_the_points():
+    paper = rp.load_preset("paper")
+    at3 = L.restrict(L.select_studies(paper, ["E", "rho", "3d"]), ["loading.sliding_velocity=3"])
+    assert [s.name for s in at3.studies] == ["E", "rho", "3d"]              # rho and 3d fix V = 3 m/s
+    plans, full = rp.plans(at3), rp.plans(paper)
+    assert {p.config.loading.sliding_velocity for p in plans["E"]} == {3.0} and len(plans["E"]) == 6
+    same = {p.id: p.config_hash for p in full["E"]}                         # the same runs as the full study's
+    assert all(same[p.id] == p.config_hash for p in plans["E"])
+    dense = L.restrict(paper, ["material.density=[2300.0, 4600]"])
+    assert [s.name for s in dense.studies] == ["rho"]                       # E and 3d keep the default 1150
+    assert sorted(p.config.material.density for p in rp.plans(dense)["rho"]) == [2300.0, 4600.0]
+    assert dense.digest != paper.digest
+    with pytest.raises(UserInputError, match="none of which is"):
+        L.restrict(paper, ["loading.sliding_velocity=5"])
+    with pytest.raises(UserInputError, match="not a config key"):
+        L.restrict(paper, ["loading.sliding_velocty=3"])
+    with pytest.raises(UserInputError, match="no study of preset"):
+        L.restrict(L.select_studies(paper, ["E"]), ["material.density=2300"])
+
+
 def test_holds_compares_the_two_finest_verdicts():
     assert L.holds(["not reproduced", "reproduced", "reproduced"]) == "yes: reproduced at both"
     assert L.holds(["reproduced", "partly"]) == "no: reproduced -> partly"

@@ -25,7 +25,7 @@ Layout of DIR::
 With ``--levels N`` (:mod:`detachwave.sweep.reproduce_levels`) DIR holds ``level0/`` ...
 ``level<N-1>/``, each laid out as above at its element size, and DIR/reproduction.md(.json),
 DIR/reproduction/ compare them (claims, exponents and runs under refinement); ``--studies``
-runs a subset of the preset's studies.
+runs a subset of the preset's studies, ``--only section.key=values`` a slice of their points.
 """
 from __future__ import annotations
 
@@ -305,23 +305,27 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
               workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
               progress: bool = True, figure_format: str = "png", security=None,
               command: str | None = None, levels: int = 1, ratio: float = 2.0,
-              studies: list[str] | None = None) -> tuple[Path, list[StudyOutcome]]:
+              studies: list[str] | None = None,
+              only: list[str] | None = None) -> tuple[Path, list[StudyOutcome]]:
     """The whole study into ``out_dir`` (prepared by the caller, :mod:`detachwave.outdir`):
     the runs, the studies' reports, then DIR/reproduction.md; returns its path and the outcomes.
     With ``levels`` > 1 every study runs at that many mesh levels, each level a reproduction
     folder DIR/level<k>, and DIR/reproduction.md compares them
-    (:mod:`detachwave.sweep.reproduce_levels`); ``studies`` runs a subset of the preset's."""
+    (:mod:`detachwave.sweep.reproduce_levels`); ``studies`` runs a subset of the preset's studies,
+    ``only`` (``section.key=values`` items) a slice of their points."""
     from detachwave.sweep import reproduce_levels as L
     from detachwave.sweep.reproduce_figures import write_page
 
     L.check_levels(levels, ratio)
-    parsed = L.select_studies(load_preset(preset, quick=quick), studies)
+    parsed = L.restrict(L.select_studies(load_preset(preset, quick=quick), studies), only)
     out_dir = Path(out_dir)
     command = command or (f"detachwave reproduce -o {out_dir} --preset {parsed.name}"
                           + (" --quick" if quick else "")
                           + (f" --studies {','.join(studies)}" if studies else "")
+                          + "".join(f" --only {item}" for item in only or ())
                           + (f" --levels {levels} --ratio {ratio:g}" if levels > 1 else ""))
-    full = tuple(cost_lines(L.select_studies(load_preset(parsed.source, quick=False), studies), workers))
+    full = tuple(cost_lines(L.restrict(L.select_studies(load_preset(parsed.source, quick=False), studies), only),
+                            workers))
     if levels == 1:
         outcomes = run_studies(parsed, out_dir, workers=workers, scheduler=scheduler,
                                retry_failed=retry_failed, progress=progress,
@@ -389,6 +393,7 @@ def register(app) -> None:
             levels: int = typer.Option(1, "--levels", help="Mesh levels: every study also at h / ratio, h / ratio^2, ... (DIR/level<k>); the page compares them."),
             ratio: float = typer.Option(2.0, "--ratio", help="Refinement ratio of the element size at the contact between levels (> 1)."),
             studies: Optional[str] = typer.Option(None, "--studies", help="Comma-separated subset of the preset's studies (e.g. E,rho)."),
+            only: Optional[list[str]] = typer.Option(None, "--only", help="section.key=value(s): only the points with these values (e.g. loading.sliding_velocity=3); repeatable."),
             figure_format: str = format_option()) -> None:
         """The paper's figures, sweeps, master curve and claims from runs: DIR/reproduction.md."""
         from detachwave.outdir import output_folder
@@ -399,7 +404,7 @@ def register(app) -> None:
         names = [n.strip() for n in studies.split(",") if n.strip()] if studies is not None else None
         if studies is not None and not names:
             raise UserInputError("--studies is empty: give a comma-separated subset of the preset's studies")
-        parsed = L.select_studies(load_preset(preset, quick=quick), names)   # checked before any folder is made
+        parsed = L.restrict(L.select_studies(load_preset(preset, quick=quick), names), only)   # checked before any folder is made
         if dry_run:
             for k in range(levels):
                 level = L.refine(parsed, k, ratio)
@@ -411,7 +416,7 @@ def register(app) -> None:
             page, outcomes = reproduce(preset, out, quick=quick, workers=workers, scheduler=scheduler,
                                        retry_failed=retry_failed, progress=not no_progress,
                                        figure_format=figure_format, levels=levels, ratio=ratio,
-                                       studies=names)
+                                       studies=names, only=only)
         failed = sum(o.failed for o in outcomes)
         for o in outcomes:
             typer.echo(f"study {o.name}: {o.total} runs, {o.done} run now, {o.skipped} skipped, "

@@ -17,6 +17,10 @@ side:
   Ft/Fn, their relative changes, and a figure of each against the coarser level's;
 * the master curve's collapse numbers at every level.
 
+``--studies E,rho`` runs a subset of the preset's studies and ``--only section.key=values`` a
+slice of them (``--only loading.sliding_velocity=3``: the points at 3 m/s), at one level or at
+several: the cheap way to ask first whether one slice survives refinement.
+
 Nothing here re-decides a claim: the verdicts are those of each level's page
 (:mod:`detachwave.sweep.reproduce_figures`), and "holds" only compares them.
 """
@@ -66,6 +70,48 @@ def select_studies(preset, names: list[str] | None):
     kept = [s for s in preset.studies if s.name in names]
     text = preset.text + f"\n# --studies {','.join(s.name for s in kept)}\n"
     return dataclasses.replace(preset, studies=kept, text=text)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0)
+    return a == b
+
+
+def restrict(preset, only: list[str] | None):
+    """The preset with only the points whose ``section.key`` is one of the given values
+    (``--only loading.sliding_velocity=3`` or ``=[1.0, 3.0]``): a study sweeping the key keeps
+    those values of its axis; a study that fixes it (in its set, or at the package default) is
+    kept when its value is one of them and left out otherwise."""
+    if not only:
+        return preset
+    from detachwave.config.load import default_dict, parse_override
+    from detachwave.sweep.plan import check_key
+
+    studies = list(preset.studies)
+    for item in only:
+        section, key, value = parse_override(item)
+        name = f"{section}.{key}"
+        check_key(name, "--only")
+        values = value if isinstance(value, list) else [value]
+        kept = []
+        for study in studies:
+            if name in study.axes:
+                axis = [v for v in study.axes[name] if any(_same(v, w) for w in values)]
+                if not axis:
+                    raise UserInputError(f"--only {item}: study '{study.name}' sweeps {name} over "
+                                         f"{study.axes[name]}, none of which is {values}")
+                kept.append(dataclasses.replace(study, axes={**study.axes, name: axis}))
+            else:
+                fixed = study.fixed.get(name, default_dict()[section][key])
+                if any(_same(fixed, w) for w in values):
+                    kept.append(study)
+        if not kept:
+            raise UserInputError(f"--only {item}: no study of preset '{preset.name}' has a point with "
+                                 f"{name} in {values}")
+        studies = kept
+    text = preset.text + "".join(f"\n# --only {item}" for item in only) + "\n"
+    return dataclasses.replace(preset, studies=studies, text=text)
 
 
 def study_sizes(study) -> tuple[float, float]:
