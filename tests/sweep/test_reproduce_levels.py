@@ -190,7 +190,7 @@ def test_two_levels_end_to_end(two_levels):
     assert {e["quantity"] for e in numbers["exponents"]} >= {"forward_speed"}
     page = (out / "reproduction.md").read_text()
     assert "# The reproduction study at 2 mesh levels" in page and "Claims under refinement" in page
-    assert (out / "reproduction" / "runs_under_refinement.png").is_file()
+    assert (out / "refinement" / "runs_under_refinement.png").is_file()
     assert "--levels 2 --ratio 2" in page
 
 

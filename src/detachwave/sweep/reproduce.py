@@ -24,7 +24,7 @@ Layout of DIR::
 
 With ``--levels N`` (:mod:`detachwave.sweep.reproduce_levels`) DIR holds ``level0/`` ...
 ``level<N-1>/``, each laid out as above at its element size, and DIR/reproduction.md(.json),
-DIR/reproduction/ compare them (claims, exponents and runs under refinement); ``--studies``
+DIR/refinement/ (its figures) compare them (claims, exponents and runs under refinement); ``--studies``
 runs a subset of the preset's studies, ``--only section.key=values`` a slice of their points.
 """
 from __future__ import annotations

@@ -40,7 +40,7 @@ from detachwave.errors import UserInputError
 CONTACT_KEY = "geometry.element_size_contact"
 FAR_KEY = "geometry.element_size_far"
 LEVEL_DIR = "level{}"
-FIGURES = "reproduction"
+FIGURES = "refinement"            # DIR/refinement/: the figures of the levels page (DIR/reproduction/ is a single level's)
 RUN_QUANTITIES = (("forward_speed_median", "median forward speed", "m/s"),
                   ("front_frequency", "forward-front crossing frequency", "Hz"),
                   ("friction_ratio", "mean Ft/Fn", "1"))
@@ -380,7 +380,8 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
                 blocks += [Block("image", f"{FIGURES}/{dst.name}", alt=f"{name} (finest level)")]
     blocks += [Block("heading", "Commands"),
                Block("text", f"`{command}` made this page; rerun it to resume. The levels' own pages: "
-                     + ", ".join(f"`{f.name}/reproduction.md`" for f in folders) + ".")]
+                     + ", ".join(f"`{f.name}/reproduction.md`" for f in folders) + ". A copy for the docs: "
+                     f"`cp DIR/reproduction.md docs/reproduction-refinement.md && cp -r DIR/{FIGURES} docs/`.")]
     page = out_dir / "reproduction.md"
     page.write_text(to_markdown(blocks))
     out = {"preset": base.name, "levels": len(presets), "command": command,
