@@ -204,3 +204,6 @@ def test_two_levels_resume_and_refuse_other_levels(two_levels, capsys):
     assert {p: p.read_text() for p in out.glob(f"level*/*/points/*/{store.DONE}")} == markers
     assert main([*args[:-5], "--levels", "3", "--no-progress"]) == 2
     assert "at --levels 2 --ratio 2" in capsys.readouterr().err
+    assert main([*args[:-5], "--no-progress"]) == 2                     # one level into a folder of two
+    assert "at --levels 2" in capsys.readouterr().err
+    assert not (out / "rho").exists()

@@ -253,8 +253,10 @@ def check_state(preset: Preset, out_dir: Path) -> None:
     record = store.read_json(path)
     mine = {"preset": preset.name, "source": str(preset.source), "digest": preset.digest,
             "quick": preset.quick}
-    if record is not None and (record.get("digest"), record.get("quick")) != (preset.digest, preset.quick):
-        was = f"preset '{record.get('preset')}'" + (" --quick" if record.get("quick") else "")
+    if record is not None and ((record.get("digest"), record.get("quick"), record.get("levels", 1))
+                               != (preset.digest, preset.quick, 1)):
+        was = (f"preset '{record.get('preset')}'" + (" --quick" if record.get("quick") else "")
+               + (f" at --levels {record['levels']}" if record.get("levels", 1) != 1 else ""))
         now = f"preset '{preset.name}'" + (" --quick" if preset.quick else "")
         raise UserInputError(f"'{out_dir}' holds the reproduction study of {was} (preset digest "
                              f"{record.get('digest')}); this command asks for {now} (digest "
@@ -324,8 +326,8 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
                           + (f" --studies {','.join(studies)}" if studies else "")
                           + "".join(f" --only {item}" for item in only or ())
                           + (f" --levels {levels} --ratio {ratio:g}" if levels > 1 else ""))
-    full = tuple(cost_lines(L.restrict(L.select_studies(load_preset(parsed.source, quick=False), studies), only),
-                            workers))
+    full_preset = L.restrict(L.select_studies(load_preset(parsed.source, quick=False), studies), only)
+    full = tuple(cost_lines(full_preset, workers))
     if levels == 1:
         outcomes = run_studies(parsed, out_dir, workers=workers, scheduler=scheduler,
                                retry_failed=retry_failed, progress=progress,
@@ -345,7 +347,8 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
                                retry_failed=retry_failed, progress=progress,
                                figure_format=figure_format, security=security)
         pages.append(write_page(level, folder, outcomes, figure_format=figure_format,
-                                command=command + f" (level {k})", full_cost=full))
+                                command=command + f" (level {k})",
+                                full_cost=tuple(cost_lines(L.refine(full_preset, k, ratio), workers))))
         every += outcomes
     page = L.write_levels_page(presets, out_dir, pages, figure_format=figure_format, command=command)
     return page, every

@@ -338,7 +338,7 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
     runs = []
     if len(folders) >= 2:
         coarse, fine = folders[-2], folders[-1]
-        for study_index, study in enumerate(presets[-1].studies):
+        for study in presets[-1].studies:
             pairs = runs_under_refinement(coarse, fine, study.name)
             if len(pairs):
                 runs.append(pairs)
