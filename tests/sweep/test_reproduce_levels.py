@@ -135,8 +135,22 @@ def test_runs_under_refinement_match_by_axis_values(tmp_path):
     assert pairs.loc[3e6, "friction_ratio coarse"] == pytest.approx(0.7)
     assert pairs.loc[3e6, "friction_ratio fine"] == pytest.approx(0.5)
     fig = L.refinement_figure(pairs.reset_index(), 1e-4, 5e-5)
-    assert [ax.get_xlabel() for ax in fig.axes] == ["h = 0.1 mm (m/s)", "h = 0.1 mm (Hz)", "h = 0.1 mm"]
-    assert all(ax.get_ylabel().startswith("h = 0.05 mm") for ax in fig.axes)
+    assert [ax.get_xlabel() for ax in fig.axes] == ["$v_f$ at h = 0.1 mm (m/s)", "$f$ at h = 0.1 mm (Hz)",
+                                                     "$F_t / F_n$ at h = 0.1 mm"]
+    assert [ax.get_ylabel() for ax in fig.axes] == ["$v_f$ at h = 0.05 mm (m/s)", "$f$ at h = 0.05 mm (Hz)",
+                                                     "$F_t / F_n$ at h = 0.05 mm"]
+    assert [ax.get_xscale() for ax in fig.axes] == ["log", "log", "linear"]
+    fig.canvas.draw()                                # nothing clipped, no tick labels on top of each other
+    renderer = fig.canvas.get_renderer()
+    W, H = fig.bbox.width, fig.bbox.height
+    for ax in fig.axes:
+        b = ax.get_tightbbox(renderer)
+        assert b.x0 >= -1 and b.y0 >= -1 and b.x1 <= W + 1 and b.y1 <= H + 1
+        for ticks in (ax.get_xticklabels(which="both"), ax.get_yticklabels(which="both")):
+            shown = sorted((t.get_window_extent(renderer) for t in ticks if t.get_visible() and t.get_text()),
+                           key=lambda e: (e.x0, e.y0))
+            for a, c in zip(shown, shown[1:]):
+                assert not a.overlaps(c), (ax.get_title(), a, c)
 
 
 def test_bad_level_options_exit_2_before_anything_is_written(tmp_path, capsys):

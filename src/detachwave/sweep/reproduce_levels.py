@@ -44,6 +44,8 @@ FIGURES = "refinement"            # DIR/refinement/: the figures of the levels p
 RUN_QUANTITIES = (("forward_speed_median", "median forward speed", "m/s"),
                   ("front_frequency", "forward-front crossing frequency", "Hz"),
                   ("friction_ratio", "mean Ft/Fn", "1"))
+SYMBOLS = {"forward_speed_median": ("$v_f$", "log"), "front_frequency": ("$f$", "log"),
+           "friction_ratio": ("$F_t / F_n$", "linear")}      # the figure's axis symbol and scale
 
 
 def check_levels(levels, ratio) -> None:
@@ -275,21 +277,31 @@ def refinement_figure(pairs: pd.DataFrame, h_coarse: float, h_fine: float):
     axes = fig.subplots(1, max(len(cols), 1), squeeze=False)[0]
     studies = sorted(pairs["study"].unique()) if len(pairs) else []
     for ax, (q, label, unit) in zip(axes, cols):
+        symbol, scale = SYMBOLS[q]
         x_all, y_all = pairs[f"{q} coarse"].to_numpy(float), pairs[f"{q} fine"].to_numpy(float)
         ok = np.isfinite(x_all) & np.isfinite(y_all) & (x_all > 0) & (y_all > 0)
         for marker, study in zip("osD^v", studies):
-            s = ok & (pairs["study"] == study).to_numpy()
-            ax.loglog(x_all[s], y_all[s], marker, ms=4, mfc="none", label=f"study {study}")
+            sel = ok & (pairs["study"] == study).to_numpy()
+            ax.plot(x_all[sel], y_all[sel], marker, ms=4, mfc="none", label=f"study {study}")
         if ok.any():
-            lo, hi = min(x_all[ok].min(), y_all[ok].min()) / 1.3, max(x_all[ok].max(), y_all[ok].max()) * 1.3
-            line = np.geomspace(lo, hi, 2)
-            ax.loglog(line, line, "k-", lw=0.8, label="y = x")
+            lo, hi = min(x_all[ok].min(), y_all[ok].min()), max(x_all[ok].max(), y_all[ok].max())
+            lo, hi = (lo / 1.3, hi * 1.3) if scale == "log" else (lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+            line = np.array([lo, hi])
+            ax.plot(line, line, "k-", lw=0.8, label="y = x")
             ax.fill_between(line, 0.95 * line, 1.05 * line, color="0.85", lw=0, label="+-5 %")
+            ax.set_xscale(scale)
+            ax.set_yscale(scale)
             ax.set_xlim(lo, hi)
             ax.set_ylim(lo, hi)
+            if scale == "log":                   # 1-2-5 ticks in plain numbers, no minor labels
+                from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+                for axis in (ax.xaxis, ax.yaxis):
+                    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+                    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+                    axis.set_minor_formatter(NullFormatter())
         unit_text = "" if unit == "1" else f" ({unit})"
-        ax.set_xlabel(f"h = {h_coarse * 1e3:g} mm{unit_text}")
-        ax.set_ylabel(f"h = {h_fine * 1e3:g} mm{unit_text}")
+        ax.set_xlabel(f"{symbol} at h = {h_coarse * 1e3:g} mm{unit_text}")
+        ax.set_ylabel(f"{symbol} at h = {h_fine * 1e3:g} mm{unit_text}")
         ax.set_title(label, fontsize=9)
     if len(cols):
         axes[0].legend(fontsize=7, loc="upper left")
