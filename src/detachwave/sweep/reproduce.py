@@ -319,21 +319,24 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
     from detachwave.sweep.reproduce_figures import write_page
 
     L.check_levels(levels, ratio)
-    parsed = L.restrict(L.select_studies(load_preset(preset, quick=quick), studies), only)
+    parsed = L.narrow(load_preset(preset, quick=quick), studies, only)
     out_dir = Path(out_dir)
     command = command or (f"detachwave reproduce -o {out_dir} --preset {parsed.name}"
                           + (" --quick" if quick else "")
                           + (f" --studies {','.join(studies)}" if studies else "")
                           + "".join(f" --only {item}" for item in only or ())
                           + (f" --levels {levels} --ratio {ratio:g}" if levels > 1 else ""))
-    full_preset = L.restrict(L.select_studies(load_preset(parsed.source, quick=False), studies), only)
-    full = tuple(cost_lines(full_preset, workers))
+    full_preset = L.narrow(load_preset(parsed.source, quick=False), studies, only)
+
+    def full_cost(level: int) -> tuple:           # the full variant's estimated cost at a level
+        return tuple(cost_lines(L.refine(full_preset, level, ratio), workers))
+
     if levels == 1:
         outcomes = run_studies(parsed, out_dir, workers=workers, scheduler=scheduler,
                                retry_failed=retry_failed, progress=progress,
                                figure_format=figure_format, security=security)
         page = write_page(parsed, out_dir, outcomes, figure_format=figure_format, command=command,
-                          full_cost=full)
+                          full_cost=full_cost(0))
         return page, outcomes
     check_levels_state(parsed, out_dir, levels, ratio)
     presets = [L.refine(parsed, k, ratio) for k in range(levels)]
@@ -347,8 +350,7 @@ def reproduce(preset: str | Path, out_dir: str | Path, *, quick: bool = False,
                                retry_failed=retry_failed, progress=progress,
                                figure_format=figure_format, security=security)
         pages.append(write_page(level, folder, outcomes, figure_format=figure_format,
-                                command=command + f" (level {k})",
-                                full_cost=tuple(cost_lines(L.refine(full_preset, k, ratio), workers))))
+                                command=command + f" (level {k})", full_cost=full_cost(k)))
         every += outcomes
     page = L.write_levels_page(presets, out_dir, pages, figure_format=figure_format, command=command)
     return page, every
@@ -407,7 +409,7 @@ def register(app) -> None:
         names = [n.strip() for n in studies.split(",") if n.strip()] if studies is not None else None
         if studies is not None and not names:
             raise UserInputError("--studies is empty: give a comma-separated subset of the preset's studies")
-        parsed = L.restrict(L.select_studies(load_preset(preset, quick=quick), names), only)   # checked before any folder is made
+        parsed = L.narrow(load_preset(preset, quick=quick), names, only)   # checked before any folder is made
         if dry_run:
             for k in range(levels):
                 level = L.refine(parsed, k, ratio)

@@ -116,6 +116,12 @@ def restrict(preset, only: list[str] | None):
     return dataclasses.replace(preset, studies=studies, text=text)
 
 
+def narrow(preset, studies: list[str] | None, only: list[str] | None):
+    """:func:`select_studies` then :func:`restrict`: the part of the preset that ``--studies``
+    and ``--only`` ask for."""
+    return restrict(select_studies(preset, studies), only)
+
+
 def study_sizes(study) -> tuple[float, float]:
     """``(element_size_contact, element_size_far)`` (m) of a study: its fixed values over the
     sweeps' base (the package defaults)."""
