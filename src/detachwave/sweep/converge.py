@@ -96,6 +96,11 @@ def _check_arguments(levels: int, ratio: float) -> None:
     if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
         raise UserInputError(f"--levels {levels!r}: a convergence study needs at least 2 levels "
                              "(3 or more give the observed order of convergence)")
+    check_ratio(ratio)
+
+
+def check_ratio(ratio: float) -> None:
+    """``--ratio`` a finite number > 1 (convergence studies and ``reproduce --levels``)."""
     if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 1.0):
         raise UserInputError(f"--ratio {ratio!r}: the refinement ratio must be a number > 1 "
                              "(2 halves the element size at every level; Celik et al. 2008 "

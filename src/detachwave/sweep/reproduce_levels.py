@@ -54,9 +54,8 @@ def check_levels(levels, ratio) -> None:
         raise UserInputError(f"--levels {levels!r}: the number of mesh levels must be a whole number "
                              ">= 1 (1: the preset's mesh only; 2 or more: each study also at h / ratio, "
                              "h / ratio^2, ...)")
-    if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 1.0):
-        raise UserInputError(f"--ratio {ratio!r}: the refinement ratio must be a number > 1 "
-                             "(2 halves the element size at every level)")
+    from detachwave.sweep.converge import check_ratio
+    check_ratio(ratio)
 
 
 def select_studies(preset, names: list[str] | None):
@@ -90,6 +89,7 @@ def restrict(preset, only: list[str] | None):
     from detachwave.config.load import default_dict, parse_override
     from detachwave.sweep.plan import check_key
 
+    defaults = default_dict()
     studies = list(preset.studies)
     for item in only:
         section, key, value = parse_override(item)
@@ -105,7 +105,7 @@ def restrict(preset, only: list[str] | None):
                                          f"{study.axes[name]}, none of which is {values}")
                 kept.append(dataclasses.replace(study, axes={**study.axes, name: axis}))
             else:
-                fixed = study.fixed.get(name, default_dict()[section][key])
+                fixed = study.fixed.get(name, defaults[section][key])
                 if any(_same(fixed, w) for w in values):
                     kept.append(study)
         if not kept:
@@ -322,8 +322,9 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
     from detachwave._version import __version__
     from detachwave.plot.report import _save
     from detachwave.sweep import store
-    from detachwave.sweep.converge import _jsonable, git_commit
+    from detachwave.sweep.converge import _jsonable
     from detachwave.sweep.document import Block, to_markdown
+    from detachwave.sweep.reproduce_figures import commit_text
 
     out_dir = Path(out_dir)
     folders = [p.parent for p in level_pages]
@@ -334,8 +335,7 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
     figures = out_dir / FIGURES
     figures.mkdir(exist_ok=True)
     blocks = []
-    commit = git_commit()
-    commit = commit[:12] + ("+dirty" if commit.endswith("+dirty") else "")
+    commit = commit_text()
     base = presets[0]
     blocks += [Block("heading", "The reproduction study at " + f"{len(presets)} mesh levels"
                      + (" (QUICK VARIANT)" if base.quick else ""), 1),
