@@ -41,7 +41,8 @@ from detachwave.errors import UserInputError
 PRESETS = ("converged", "paper")
 DEFAULT_PRESET = "converged"
 PRESET_KEYS = ("name", "description", "set", "reference", "studies", "quick")
-STUDY_KEYS = ("description", "set", "axes", "skip")
+STUDY_KEYS = ("description", "set", "axes", "mode", "skip")
+MODES = ("product", "zip")
 STATE = "reproduce.json"
 PAGE = "reproduction.md"
 NUMBERS = "reproduction.json"
@@ -51,13 +52,16 @@ BASE = "demo"                 # the sweeps' base: the package defaults (the 2D p
 
 @dataclass(frozen=True)
 class StudyPlan:
-    """One study of a preset: a product sweep over ``axes`` with ``fixed`` overrides (flat
-    ``section.key`` names; the preset's [set] first, then the study's own)."""
+    """One study of a preset: a sweep over ``axes`` with ``fixed`` overrides (flat
+    ``section.key`` names; the preset's [set] first, then the study's own); ``mode`` as in a
+    sweep file: ``"product"`` (every combination) or ``"zip"`` (the axes' values taken element by
+    element: one run per position)."""
 
     name: str
     description: str
     fixed: dict[str, Any]
     axes: dict[str, list]
+    mode: str = "product"
 
 
 @dataclass(frozen=True)
@@ -162,9 +166,16 @@ def load_preset(preset: str | Path = DEFAULT_PRESET, quick: bool = False) -> Pre
             if not isinstance(values, list) or not values:
                 raise UserInputError(f"{here}: axis '{key}' must be a non-empty list, got {values!r}")
         _check_flat(axes, f"{here}: [axes]")
+        mode = q.get("mode", body.get("mode", "product"))
+        if mode not in MODES:
+            raise UserInputError(f"{here}: mode = {mode!r} is not allowed; use \"product\" (every "
+                                 "combination of the axes) or \"zip\" (the axes element by element)")
+        if mode == "zip" and len({len(v) for v in axes.values()}) > 1:
+            raise UserInputError(f"{here}: mode = \"zip\" needs axes of equal length, got "
+                                 + ", ".join(f"{k}: {len(v)}" for k, v in axes.items()))
         for key in axes:
             merged.pop(key, None)             # an axis wins over a fixed value of the preset
-        plans.append(StudyPlan(name, str(body.get("description", name)), merged, dict(axes)))
+        plans.append(StudyPlan(name, str(body.get("description", name)), merged, dict(axes), mode))
     reference = _table(data.get("reference"), f"{where}: [reference]")
     return Preset(str(data.get("name", path.stem)), path, text, str(data.get("description", "")),
                   quick, str(quick_data.get("description", "")), dict(reference), plans)
@@ -185,11 +196,11 @@ def _toml_value(value: Any) -> str:
 
 
 def sweep_text(preset: Preset, study: StudyPlan) -> str:
-    """The sweep file of ``study`` (base "demo", product mode)."""
+    """The sweep file of ``study`` (base "demo", the study's mode)."""
     lines = [f"# study '{study.name}' of the reproduction preset '{preset.name}'"
              + (" (--quick)" if preset.quick else "") + f": {study.description}",
              f"# written by `detachwave reproduce` from {preset.source.name}",
-             f'base = "{BASE}"', 'mode = "product"', "replicates = 1", "", "[set]"]
+             f'base = "{BASE}"', f'mode = "{study.mode}"', "replicates = 1", "", "[set]"]
     lines += [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in study.fixed.items()]
     lines += ["", "[axes]"] + [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in study.axes.items()]
     return "\n".join(lines) + "\n"

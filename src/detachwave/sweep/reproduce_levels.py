@@ -83,7 +83,8 @@ def restrict(preset, only: list[str] | None):
     """The preset with only the points whose ``section.key`` is one of the given values
     (``--only loading.sliding_velocity=3`` or ``=[1.0, 3.0]``): a study sweeping the key keeps
     those values of its axis; a study that fixes it (in its set, or at the package default) is
-    kept when its value is one of them and left out otherwise."""
+    kept when its value is one of them and left out otherwise. In a study of mode "zip" the
+    runs at the kept positions of the key's axis are kept (every axis alike)."""
     if not only:
         return preset
     from detachwave.config.load import default_dict, parse_override
@@ -99,11 +100,15 @@ def restrict(preset, only: list[str] | None):
         kept = []
         for study in studies:
             if name in study.axes:
-                axis = [v for v in study.axes[name] if any(_same(v, w) for w in values)]
-                if not axis:
+                keep = [i for i, v in enumerate(study.axes[name]) if any(_same(v, w) for w in values)]
+                if not keep:
                     raise UserInputError(f"--only {item}: study '{study.name}' sweeps {name} over "
                                          f"{study.axes[name]}, none of which is {values}")
-                kept.append(dataclasses.replace(study, axes={**study.axes, name: axis}))
+                if study.mode == "zip":             # the runs at those positions, every axis alike
+                    axes = {k: [v[i] for i in keep] for k, v in study.axes.items()}
+                else:
+                    axes = {**study.axes, name: [study.axes[name][i] for i in keep]}
+                kept.append(dataclasses.replace(study, axes=axes))
             else:
                 fixed = study.fixed.get(name, defaults[section][key])
                 if any(_same(fixed, w) for w in values):
