@@ -8,7 +8,8 @@ front-crossing frequency and the median front speed, and whether the gmsh mesh's
     NUMBA_NUM_THREADS=1 python benchmarks/demo_mesh_noise.py -o noise-full --full [--cases builtin,gmsh]
 
 ``--full`` does the same for ``detachwave demo`` itself (0.1 mm at the contact, its full loading)
-and the gmsh half-disk at 0.1 mm; ``--cases`` runs a comma-separated subset (``builtin``, ``msh``,
+and the gmsh half-disk at 0.1 mm; ``--h-contact H`` sets every case's element size at the
+contact (m; the gmsh part is meshed at it too); ``--cases`` runs a comma-separated subset (``builtin``, ``msh``,
 ``inp``, ``perturb``, ``perturbmesh``, ``gmsh``), so that two processes can share the cases, each
 appending to the folder's rows.jsonl; ``--summary`` only prints the comparison of the rows there.
 
@@ -41,7 +42,7 @@ import numpy as np
 PARTS = Path(__file__).resolve().parents[1] / "examples" / "parts"
 
 
-def run_case(out: Path, case: str, seed: int = 0, quick: bool = True) -> dict:
+def run_case(out: Path, case: str, seed: int = 0, quick: bool = True, h_contact: float | None = None) -> dict:
     import meshio
 
     import detachwave as dw
@@ -51,7 +52,8 @@ def run_case(out: Path, case: str, seed: int = 0, quick: bool = True) -> dict:
     from detachwave.run.procedure import simulate
 
     base = demo_base(quick=quick)
-    builtin = dw.load_config(base=base)
+    builtin = dw.load_config(base=base, overrides=[f"geometry.element_size_contact={h_contact}"]
+                             if h_contact else ())
     mesh = build_mesh(builtin.geometry)
     as_mesh = ['geometry.kind="mesh"', f"geometry.element_size_contact={builtin.geometry.element_size_contact}"]
     run = out / (case + (str(seed) if case.startswith("perturb") else ""))
@@ -137,6 +139,8 @@ def main(argv=None) -> None:
                     help="comma-separated subset of the cases")
     ap.add_argument("--first-seed", type=int, default=1, help="first seed of the perturbations")
     ap.add_argument("--summary", action="store_true", help="only print the comparison of rows.jsonl")
+    ap.add_argument("--h-contact", type=float, default=None,
+                    help="element size at the contact in m for every case (default: the demo's)")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.summary:
@@ -150,7 +154,7 @@ def main(argv=None) -> None:
              + [("perturbmesh", s) for s in mesh_seeds if "perturbmesh" in chosen]
              + [("gmsh", 0)] * ("gmsh" in chosen))
     for case, seed in cases:
-        r = run_case(a.out, case, seed, quick=not a.full)
+        r = run_case(a.out, case, seed, quick=not a.full, h_contact=a.h_contact)
         with open(a.out / "rows.jsonl", "a") as f:
             f.write(json.dumps(r) + "\n")
         print(f"{r['case']:14s} forward fronts {r['forward_fronts']:3d}   crossings {r['crossing_frequency']:7.1f} "

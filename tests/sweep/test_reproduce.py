@@ -24,10 +24,10 @@ def test_packaged_presets_resolve_every_run():
     for name in rp.PRESETS:
         for quick in (False, True):
             plans = rp.plans(rp.load_preset(name, quick=quick))
-            assert set(plans) == {"E", "rho", "3d"}
+            assert set(plans) == {"E", "rho", "3d"} | (set() if quick else {"unstated"})
     paper = rp.plans(rp.load_preset("paper"))
-    for points in paper.values():
-        for p in points:
+    for study in ("E", "rho", "3d"):
+        for p in paper[study]:
             c = p.config
             assert c.contact.friction_law == "coulomb" and c.contact.friction_decay == 0.0
             assert c.material.prony_g == [] and c.contact.normal_stress_regularization == 0.0
@@ -36,6 +36,14 @@ def test_packaged_presets_resolve_every_run():
     e = {(p.config.material.youngs_modulus, p.config.loading.sliding_velocity) for p in paper["E"]}
     assert e == {(m, v) for m in (0.3e6, 1.1e6, 1.5e6, 4.8e6, 21e6, 28e6) for v in (1.0, 3.0, 8.0)}
     assert sorted(p.config.material.density for p in paper["rho"]) == [575.0, 1150.0, 2300.0, 4600.0]
+    # the parameter study: the reference, then one setting (or the friction pair) changed per run
+    unstated = [p.config for p in paper["unstated"]]
+    settings = [(c.material.bulk_to_shear_ratio, (c.contact.static_friction, c.contact.kinetic_friction),
+                 c.contact.friction_law, c.loading.indentation_depth) for c in unstated]
+    assert settings[0] == (20.0, (1.5, 1.0), "coulomb", 1e-3)
+    assert [sum(a != b for a, b in zip(s, settings[0])) for s in settings[1:]] == [1] * 7
+    assert {c.material.youngs_modulus for c in unstated} == {1.1e6}
+    assert {c.loading.sliding_velocity for c in unstated} == {3.0}
     quick = rp.plans(rp.load_preset("paper", quick=True))
     assert len(quick["3d"]) == 1 and sum(map(len, quick.values())) <= 10
 

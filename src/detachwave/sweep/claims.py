@@ -66,7 +66,7 @@ def claim_1(table: pd.DataFrame) -> Claim:
                  f"(median {v.median():.1%}) over {v.size} runs; limit {SLIP_IN_CONTACT_MAX:.0%}")
 
 
-def _claim_2_parts(d: pd.DataFrame) -> dict[str, pd.Series]:
+def claim_2_parts(d: pd.DataFrame) -> dict[str, pd.Series]:
     f = lambda c: d[c].astype(float)  # noqa: E731
     return {
         "all three kinds": (f("n_stick") > 0) & (f("n_forward") > 0) & (f("n_rebound") > 0),
@@ -85,7 +85,7 @@ def claim_2(table: pd.DataFrame) -> Claim:
     tested = d["n_fronts"].astype(float) > 0 if len(d) else pd.Series(dtype=bool)
     if not tested.any():
         return Claim("2", s, "not tested", "no fronts detected")
-    parts = _claim_2_parts(d)
+    parts = claim_2_parts(d)
     ok = all(bool((m | ~tested).all()) for m in parts.values())
     medians = (f"median forward speed {d['forward_speed_median'].median():.3g} m/s, "
                f"rebound {d['rebound_speed_median'].median():.3g} m/s")

@@ -10,7 +10,11 @@ The run settings are a *preset*, a TOML file shipped with the package
 the paper's own model) or any file of the same layout (``--preset PATH``); its layout is described
 at the top of those files. Each study of the preset is a sweep (:mod:`detachwave.sweep.plan`) run
 by the sweep machinery into its own sweep folder, so the study is resumable like a sweep: rerun the
-same command to continue (finished runs are skipped, half-written ones resumed or rerun).
+same command to continue (finished runs are skipped, half-written ones resumed or rerun). A study
+with an axis other than E, the density and the sliding speed is a *parameter study*
+(:mod:`detachwave.sweep.reproduce_parameters`: the presets' ``unstated``, K/mu, the friction pair
+and law, the indentation): it is left out of the claims and fits and gets its own table of
+fronts and per-run answers on the page.
 
 Layout of DIR::
 

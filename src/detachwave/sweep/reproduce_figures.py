@@ -278,6 +278,13 @@ def claim_rows(data: dict) -> pd.DataFrame:
     return out.sort_values("order").drop(columns="order").reset_index(drop=True)
 
 
+def untested_claims(reason: str) -> pd.DataFrame:
+    """The claims table when no study tests a claim (only parameter studies were run)."""
+    return pd.DataFrame([{"claim": c, "paper": "-", "measured": "-", "interval_95": "-",
+                          "verdict": "not tested", "mesh": "-", "subsets": "-", "evidence": reason}
+                         for c in CLAIM_ORDER])
+
+
 # ---- exponents ------------------------------------------------------------------------------------
 
 def exponents_table(data: dict) -> pd.DataFrame:
@@ -313,6 +320,10 @@ def master_points(table: pd.DataFrame) -> pd.DataFrame:
     done["strain"] = done["loading.indentation_depth"].astype(float) / done["geometry.radius"].astype(float)
     done["friction"] = [f"({s:g}, {k:g})" for s, k in zip(done["contact.static_friction"],
                                                          done["contact.kinetic_friction"])]
+    for key, name in (("contact.friction_law", ""), ("material.bulk_to_shear_ratio", "K/mu = ")):
+        if key in done and done[key].nunique() > 1:       # the marker tells these apart too
+            done["friction"] += [f", {name}{v:g}" if isinstance(v, float) else f", {name}{v}"
+                                 for v in done[key]]
     done["three_d"] = is_3d(done)
     done["in_fit"] = ~done["three_d"] & np.isfinite(done["y"]) & (done["y"] > 0) & (done["x"] > 0)
     return done
@@ -379,14 +390,18 @@ def _new(size=(6.4, 4.8)):
     return new_figure(size)
 
 
-def figure_master_curve(table: pd.DataFrame, m: dict):
-    """Front speed / c_R against V / c_R: colour = indentation strain, marker = friction pair,
-    open markers = 3D runs (not in the fit), the fitted curve dashed."""
+def figure_master_curve(table: pd.DataFrame, m: dict, unfitted=()):
+    """Front speed / c_R against V / c_R: colour = indentation strain, marker = friction pair
+    (with the law and K/mu where they vary), open markers = 3D runs, small black-edged markers =
+    the runs of the studies named in ``unfitted`` (parameter studies); neither is in the fit, the
+    fitted curve dashed."""
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
 
     pts = master_points(table)
     pts = pts[np.isfinite(pts["y"]) & (pts["y"] > 0)]
+    if unfitted and "study" in pts:
+        pts["in_fit"] &= ~pts["study"].isin(list(unfitted))
     fig = _new((6.8, 4.8))
     ax = fig.subplots()
     markers = "osD^vP*X"
@@ -394,11 +409,12 @@ def figure_master_curve(table: pd.DataFrame, m: dict):
     norm = Normalize(np.nanmin(strain) if strain.size else 0, np.nanmax(strain) if strain.size else 1)
     cmap = colormaps["viridis"]
     for n, (friction, rows) in enumerate(pts.groupby("friction", sort=True)):
-        for three, sub in rows.groupby("three_d"):
+        for (three, fitted), sub in rows.groupby(["three_d", "in_fit"]):
             colours = cmap(norm(sub["strain"].to_numpy(float)))
-            ax.scatter(sub["x"], sub["y"], marker=markers[n % len(markers)], s=36,
-                       c=colours if not three else "none", edgecolors=colours,
-                       label=f"$(\\mu_s, \\mu_k)$ = {friction}" + (" 3D" if three else ""))
+            ax.scatter(sub["x"], sub["y"], marker=markers[n % len(markers)], s=36 if fitted or three else 20,
+                       c=colours if not three else "none", edgecolors=colours if fitted or three else "k",
+                       linewidths=0.8, label=f"$(\\mu_s, \\mu_k)$ = {friction}" + (" 3D" if three else "")
+                       + ("" if fitted or three else " (parameter study, not fitted)"))
     if m["coefficients"] and len(pts[pts["in_fit"]]):
         x = pts.loc[pts["in_fit"], "x"].to_numpy(float)
         grid = np.geomspace(x.min(), x.max(), 100)
@@ -571,9 +587,12 @@ def all_figures(preset, data: dict, m: dict) -> tuple[dict, dict]:
         figs["fig4c_frequency_vs_E"] = (figure_scaling(t, f, chosen, "frequency"),
                                         "Fig. 4c: frequency of forward fronts crossing the scratch "
                                         f"line against E ({'3D runs' if source == '3d' else '2D runs: no 3D slice'}{at})")
+    from detachwave.sweep.reproduce_parameters import split
+
     table, _ = combined(data)
-    figs["master_curve"] = (figure_master_curve(table, m), "The master curve: forward front speed / "
-                            "c_R against V / c_R, every run")
+    figs["master_curve"] = (figure_master_curve(table, m, unfitted=tuple(split(data)[1])),
+                            "The master curve: forward front speed / c_R against V / c_R, every run "
+                            "(the fit: the E and density studies' 2D runs)")
     return figs, notes
 
 
@@ -615,11 +634,20 @@ def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
         table, fronts, fits, meta = study_data(o.folder)
         meta["_folder"] = o.folder
         data[o.name] = (table, fronts, fits, meta)
-    claims = claim_rows(data)
-    exponents = exponents_table(data)
+    from detachwave.sweep import reproduce_parameters as P
+
+    claims_data, parameter_data = P.split(data)
+    claims = (claim_rows(claims_data) if claims_data else
+              untested_claims("no claims study (only parameter studies ran)"))
+    exponents = exponents_table(claims_data)
     every, _ = combined(data)
-    m = master_curve(every)
+    m = master_curve(combined(claims_data)[0] if claims_data else every.iloc[:0])
     figs, notes = all_figures(preset, data, m)
+    parameters = P.parameter_tables(parameter_data)
+    if parameters:
+        figs[P.FIGURE] = (P.figure_parameters(parameters, {n: d[3].get("axes", {}) for n, d
+                                                           in parameter_data.items()}),
+                          "The parameter studies: front speeds / c_R of every run, with its c_p / c_R")
     folder = out_dir / FIGURES
     folder.mkdir(exist_ok=True)
     shown = {}
@@ -658,9 +686,26 @@ def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
     if "master_curve" in shown:
         blocks += [Block("image", shown["master_curve"][0], alt=shown["master_curve"][1]),
                    Block("text", shown["master_curve"][1])]
+    if parameters:
+        blocks += [Block("heading", "What the paper left unstated: the parameter studies"),
+                   Block("text", "A study with an axis other than E, density and the sliding speed "
+                         "(module docstring of detachwave.sweep.reproduce_parameters) is left out of the "
+                         "claims and exponents above and of the master curve's fit (its runs are drawn "
+                         "there, marked not fitted). Per run: its wave speeds, its fronts, and three "
+                         "answers, each the paper's own rule of detachwave.sweep.claims applied to that "
+                         "run alone: fronts between c_R and c_p (claim 4), rebound faster than forward "
+                         "(claim 2's part), no slip in contact (claim 1); - = not tested (no such fronts, "
+                         "or a failed run).")]
+        for name, frame in parameters.items():
+            axes = parameter_data[name][3].get("axes", {})
+            blocks += [Block("text", f"Study `{name}` ({len(frame)} runs, the first is the reference "
+                             f"the others change one setting from): {P.summary(frame, axes)}."),
+                       Block("table", frame.drop(columns=["study"]))]
+        blocks += [Block("image", shown[P.FIGURE][0], alt=shown[P.FIGURE][1]),
+                   Block("text", shown[P.FIGURE][1])]
     blocks.append(Block("heading", "The paper's figures"))
     for name, (path, caption) in shown.items():
-        if name != "master_curve":
+        if name not in ("master_curve", P.FIGURE):
             blocks += [Block("text", caption), Block("image", path, alt=caption)]
     for note in notes.values():
         blocks.append(Block("text", f"Missing: {note}."))
@@ -682,6 +727,7 @@ def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
     page.write_text(to_markdown(blocks))
     numbers = {"preset": preset.name, "quick": preset.quick, "command": command,
                "claims": claims.to_dict("records"), "exponents": exponents.to_dict("records"),
-               "master_curve": m, "figures": {k: v[0] for k, v in shown.items()}, "notes": notes}
+               "master_curve": m, "figures": {k: v[0] for k, v in shown.items()}, "notes": notes,
+               "parameters": {name: frame.to_dict("records") for name, frame in parameters.items()}}
     (out_dir / "reproduction.json").write_text(json.dumps(_jsonable(numbers), indent=2, default=str) + "\n")
     return page

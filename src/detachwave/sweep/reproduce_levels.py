@@ -383,6 +383,21 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
                              "coarser; `change` is (fine - coarse) / coarse. " + summary + "."),
                        Block("table", table),
                        Block("image", f"{FIGURES}/{path}", alt=caption), Block("text", caption)]
+    from detachwave.sweep.reproduce_parameters import ANSWERS, parameters_under_refinement
+
+    parameters = parameters_under_refinement(numbers)
+    if len(parameters):
+        held = "; ".join(f"{a}: the same at the two finest levels in "
+                         f"{int((parameters[f'{a}: holds'] == 'yes').sum())} of "
+                         f"{int((parameters[f'{a}: holds'] != '-').sum())} runs"
+                         for a in ANSWERS if f"{a}: holds" in parameters)
+        blocks += [Block("heading", "Parameter studies under refinement"),
+                   Block("text", "Each run of the parameter studies (the level pages' section \"What the "
+                         "paper left unstated\") at every level, matched by its position in the study: "
+                         "its forward speed / c_R, rebound / forward speed, slip in contact and the three "
+                         "answers (the claims' rules on that run), and whether each answer is the same at "
+                         "the two finest levels. " + (held + "." if held else "")),
+                   Block("table", parameters)]
     master = pd.DataFrame([{"level": k, "2D runs": n["master_curve"].get("n_runs"),
                             "s_curve": n["master_curve"].get("s_curve"),
                             "s_fixed_V": n["master_curve"].get("s_fixed_V"),
@@ -410,6 +425,7 @@ def write_levels_page(presets: list, out_dir: Path, level_pages: list[Path], *, 
     out = {"preset": base.name, "levels": len(presets), "command": command,
            "sizes": sizes.to_dict("records"), "claims": claims.to_dict("records"),
            "exponents": exponents.to_dict("records"),
-           "runs": pd.concat(runs, ignore_index=True).to_dict("records") if runs else []}
+           "runs": pd.concat(runs, ignore_index=True).to_dict("records") if runs else [],
+           "parameters": parameters.to_dict("records")}
     (out_dir / "reproduction.json").write_text(json.dumps(_jsonable(out), indent=2, default=str) + "\n")
     return page
