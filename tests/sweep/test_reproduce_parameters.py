@@ -181,3 +181,36 @@ def test_a_parameter_study_end_to_end_at_two_levels(parameter_levels):
         assert r["level 1: v / c_R"] == fine["v / c_R"] or (pd.isna(r["level 1: v / c_R"])
                                                              and pd.isna(fine["v / c_R"]))
     assert "Parameter studies under refinement" in (out / "reproduction.md").read_text()
+
+
+def test_master_curve_draws_parameter_runs_unfitted_and_its_legend_inside_the_figure():
+    """The parameter studies' runs are drawn (marked not fitted) and leave the fit alone; with many
+    groups the legend goes below the axes, inside the saved figure."""
+    from detachwave.sweep import reproduce_figures as rf
+
+    def runs(study, n, **over):
+        base = {"status": "done", "rayleigh_wave_speed": 17.0, "geometry.radius": 0.02,
+                "geometry.kind": "half_disk", "contact.static_friction": 1.5,
+                "contact.kinetic_friction": 1.0, "contact.friction_law": "coulomb",
+                "material.bulk_to_shear_ratio": 20.0, "loading.indentation_depth": 1e-3,
+                "geometry.element_size_contact": 1e-4, "study": study}
+        return [{**base, **over, "loading.sliding_velocity": v, "forward_speed_median": 17.0 * (1.1 + 0.01 * i),
+                 "point": f"{study}/p{i}"} for i, v in enumerate(np.geomspace(1.0, 8.0, n))]
+    claims = pd.DataFrame(runs("E", 6))
+    extra = [runs("u", 1, **{"contact.static_friction": s, "contact.kinetic_friction": k})[0]
+             for s, k in ((1.0, 0.8), (2.0, 1.5))]
+    extra += [runs("u", 1, **{"material.bulk_to_shear_ratio": q})[0] for q in (5.0, 100.0)]
+    extra += [runs("u", 1, **{"contact.friction_law": "slip_weakening"})[0]]
+    every = pd.concat([claims, pd.DataFrame(extra)], ignore_index=True)
+    m = rf.master_curve(claims)
+    assert m["n_runs"] == 6 and rf.master_curve(every)["n_runs"] == 11    # the page fits the claims runs
+    fig = rf.figure_master_curve(every, m, unfitted=("u",))
+    ax = fig.axes[0]
+    labels = ax.get_legend_handles_labels()[1]
+    assert sum("(not fitted)" in t for t in labels) == 5 and ax.get_legend() is None
+    assert len(fig.legends) == 1
+    fig.canvas.draw()
+    box, legend = fig.get_window_extent(), fig.legends[0].get_window_extent()
+    assert legend.x0 >= box.x0 and legend.x1 <= box.x1 and legend.y0 >= box.y0
+    assert [t.get_text() for t in ax.get_yticklabels() if t.get_text()]        # plain-number ticks
+    assert all("times" not in t.get_text() for t in ax.get_yticklabels())

@@ -390,6 +390,20 @@ def _new(size=(6.4, 4.8)):
     return new_figure(size)
 
 
+def _plain_log_ticks(axis, values) -> None:
+    """Plain-number ticks on a log axis whose data span less than a decade (where matplotlib's
+    log ticks leave one labelled tick or labels like 1.2 x 10^0)."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullFormatter, NullLocator
+
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size and v.max() / v.min() < 10.0:
+        axis.set_major_locator(MaxNLocator(nbins=6))
+        axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+        axis.set_minor_locator(NullLocator())
+        axis.set_minor_formatter(NullFormatter())
+
+
 def figure_master_curve(table: pd.DataFrame, m: dict, unfitted=()):
     """Front speed / c_R against V / c_R: colour = indentation strain, marker = friction pair
     (with the law and K/mu where they vary), open markers = 3D runs, small black-edged markers =
@@ -414,7 +428,7 @@ def figure_master_curve(table: pd.DataFrame, m: dict, unfitted=()):
             ax.scatter(sub["x"], sub["y"], marker=markers[n % len(markers)], s=36 if fitted or three else 20,
                        c=colours if not three else "none", edgecolors=colours if fitted or three else "k",
                        linewidths=0.8, label=f"$(\\mu_s, \\mu_k)$ = {friction}" + (" 3D" if three else "")
-                       + ("" if fitted or three else " (parameter study, not fitted)"))
+                       + ("" if fitted or three else " (not fitted)"))
     if m["coefficients"] and len(pts[pts["in_fit"]]):
         x = pts.loc[pts["in_fit"], "x"].to_numpy(float)
         grid = np.geomspace(x.min(), x.max(), 100)
@@ -428,7 +442,13 @@ def figure_master_curve(table: pd.DataFrame, m: dict, unfitted=()):
         from matplotlib.cm import ScalarMappable
         fig.colorbar(ScalarMappable(norm, cmap), ax=ax, label=r"indentation strain $\delta / R$ (1)")
         ax.set(xscale="log", yscale="log")
-        ax.legend(fontsize="x-small")
+        _plain_log_ticks(ax.yaxis, pts["y"].to_numpy(float))
+        handles, labels = ax.get_legend_handles_labels()
+        if len(handles) > 4:                    # many groups: below the axes, off the points
+            fig.set_figheight(fig.get_figheight() + 0.16 * len(handles))
+            fig.legend(handles, labels, loc="outside lower center", ncols=1, fontsize="x-small")
+        else:
+            ax.legend(fontsize="x-small")
     else:
         ax.text(0.5, 0.5, "no run with forward fronts", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel(r"sliding speed / Rayleigh speed $V / c_R$ (1)")
