@@ -131,8 +131,9 @@ def summary(frame: pd.DataFrame, axes: dict) -> str:
 
 def figure_parameters(frames: dict[str, pd.DataFrame], axes: dict[str, dict]):
     """Front speeds / c_R of every parameter-study run: the forward median (filled circle), the
-    fastest forward front (triangle), the rebound median (square), with each run's c_s / c_R and
-    c_p / c_R (horizontal ticks); one column of markers per run, labelled by what it changes."""
+    fastest forward front (triangle), the rebound median (square), with each run's c_p / c_R
+    (a horizontal tick) and c_R (dotted); one column of markers per run, labelled by what it
+    changes."""
     from detachwave.plot.save import new_figure
 
     labels, rows = [], []
