@@ -9,7 +9,8 @@ front-crossing frequency and the median front speed, and whether the gmsh mesh's
 
 ``--full`` does the same for ``detachwave demo`` itself (0.1 mm at the contact, its full loading)
 and the gmsh half-disk at 0.1 mm; ``--h-contact H`` sets every case's element size at the
-contact (m; the gmsh part is meshed at it too); ``--cases`` runs a comma-separated subset (``builtin``, ``msh``,
+contact (m; the gmsh part is meshed at it too), ``--gmsh-grading G`` the gmsh part's growth of
+the element size away from the arc (mm per mm, default 0.15); ``--cases`` runs a comma-separated subset (``builtin``, ``msh``,
 ``inp``, ``perturb``, ``perturbmesh``, ``gmsh``), so that two processes can share the cases, each
 appending to the folder's rows.jsonl; ``--summary`` only prints the comparison of the rows there.
 
@@ -42,7 +43,8 @@ import numpy as np
 PARTS = Path(__file__).resolve().parents[1] / "examples" / "parts"
 
 
-def run_case(out: Path, case: str, seed: int = 0, quick: bool = True, h_contact: float | None = None) -> dict:
+def run_case(out: Path, case: str, seed: int = 0, quick: bool = True, h_contact: float | None = None,
+             grading: float = 0.15) -> dict:
     import meshio
 
     import detachwave as dw
@@ -81,7 +83,7 @@ def run_case(out: Path, case: str, seed: int = 0, quick: bool = True, h_contact:
         import half_disk
         h = builtin.geometry.element_size_contact * 1e3                  # mm: the demo's own sizes
         msh, _ = half_disk.build(out / "gmsh_part", h, builtin.geometry.element_size_far * 1e3,
-                                 builtin.geometry.fine_zone_width * 1e3)
+                                 builtin.geometry.fine_zone_width * 1e3, grading=grading)
         simulate(dw.load_config(base=base, overrides=as_mesh + [f'geometry.mesh_file="{msh}"',
                                                                 'geometry.mesh_units="mm"']),
                  run, progress=False, overwrite=True)
@@ -139,6 +141,8 @@ def main(argv=None) -> None:
                     help="comma-separated subset of the cases")
     ap.add_argument("--first-seed", type=int, default=1, help="first seed of the perturbations")
     ap.add_argument("--summary", action="store_true", help="only print the comparison of rows.jsonl")
+    ap.add_argument("--gmsh-grading", type=float, default=0.15,
+                    help="the gmsh part's size growth away from the arc, mm per mm (half_disk.py --grading)")
     ap.add_argument("--h-contact", type=float, default=None,
                     help="element size at the contact in m for every case (default: the demo's)")
     a = ap.parse_args(argv)
@@ -154,7 +158,7 @@ def main(argv=None) -> None:
              + [("perturbmesh", s) for s in mesh_seeds if "perturbmesh" in chosen]
              + [("gmsh", 0)] * ("gmsh" in chosen))
     for case, seed in cases:
-        r = run_case(a.out, case, seed, quick=not a.full, h_contact=a.h_contact)
+        r = run_case(a.out, case, seed, quick=not a.full, h_contact=a.h_contact, grading=a.gmsh_grading)
         with open(a.out / "rows.jsonl", "a") as f:
             f.write(json.dumps(r) + "\n")
         print(f"{r['case']:14s} forward fronts {r['forward_fronts']:3d}   crossings {r['crossing_frequency']:7.1f} "

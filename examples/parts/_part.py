@@ -26,8 +26,9 @@ def options(description: str, three_d: bool = False, **sizes: float) -> argparse
     """The scripts' command line; ``sizes`` (mm) become options such as ``--h-contact``."""
     p = argparse.ArgumentParser(description=description)
     for key, value in sizes.items():
+        unit = "mm per mm" if key == "grading" else "mm"
         p.add_argument("--" + key.replace("_", "-"), type=float, default=None,
-                       help=f"mm (default {value}, coarser with --quick)")
+                       help=f"{unit} (default {value}, coarser with --quick)")
     p.add_argument("-o", "--out", default=".", help="folder for the .msh and the .toml (created)")
     p.add_argument("--quick", action="store_true", help="coarse mesh and a short run (tests, CI)")
     p.add_argument("--gui", action="store_true", help="show the mesh in gmsh's window")
