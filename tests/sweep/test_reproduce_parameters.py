@@ -98,7 +98,8 @@ def test_parameter_table_numbers_and_labels():
 
 def test_parameters_under_refinement_compares_each_runs_answers():
     def level(answers):
-        return {"parameters": {"u": [{"K/mu": k, "v / c_R": 1.1, "rebound / forward": 2.0,
+        return {"parameters": {"u": [{"study": "u", "K/mu": k, "status": "done", "v / c_R": 1.1,
+                                      "rebound / forward": 2.0,
                                       "slip in contact": 0.01, **dict(zip(P.ANSWERS, a))}
                                      for k, a in zip((20.0, 5.0), answers)]}}
     coarse = level([("yes", "no", "no"), ("no", "-", "no")])

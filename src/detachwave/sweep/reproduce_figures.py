@@ -574,8 +574,9 @@ def reference_figures(folder: Path) -> dict:
     return out
 
 
-def all_figures(preset, data: dict, m: dict) -> tuple[dict, dict]:
-    """Every figure: ``{name: (figure, caption)}`` and notes on what could not be drawn."""
+def all_figures(preset, data: dict, m: dict, unfitted=()) -> tuple[dict, dict]:
+    """Every figure: ``{name: (figure, caption)}`` and notes on what could not be drawn;
+    ``unfitted``: the parameter studies (drawn on the master curve, not fitted)."""
     from detachwave.sweep.study import best_slice
 
     figs, notes = {}, {}
@@ -607,10 +608,8 @@ def all_figures(preset, data: dict, m: dict) -> tuple[dict, dict]:
         figs["fig4c_frequency_vs_E"] = (figure_scaling(t, f, chosen, "frequency"),
                                         "Fig. 4c: frequency of forward fronts crossing the scratch "
                                         f"line against E ({'3D runs' if source == '3d' else '2D runs: no 3D slice'}{at})")
-    from detachwave.sweep.reproduce_parameters import split
-
     table, _ = combined(data)
-    figs["master_curve"] = (figure_master_curve(table, m, unfitted=tuple(split(data)[1])),
+    figs["master_curve"] = (figure_master_curve(table, m, unfitted),
                             "The master curve: forward front speed / c_R against V / c_R, every run "
                             "(the fit: the E and density studies' 2D runs)")
     return figs, notes
@@ -662,7 +661,7 @@ def write_page(preset, out_dir: Path, outcomes, *, figure_format: str = "png",
     exponents = exponents_table(claims_data)
     every, _ = combined(data)
     m = master_curve(combined(claims_data)[0] if claims_data else every.iloc[:0])
-    figs, notes = all_figures(preset, data, m)
+    figs, notes = all_figures(preset, data, m, unfitted=tuple(parameter_data))
     parameters = P.parameter_tables(parameter_data)
     if parameters:
         figs[P.FIGURE] = (P.figure_parameters(parameters, {n: d[3].get("axes", {}) for n, d

@@ -178,10 +178,13 @@ def parameters_under_refinement(levels: list[dict]) -> pd.DataFrame:
     three answers per level, and for each answer whether it is the same at the two finest."""
     per_level = [numbers.get("parameters") or {} for numbers in levels]
     rows = []
-    for study, finest in per_level[-1].items():
+    for study in per_level[-1]:
         frames = [pd.DataFrame(p.get(study) or []) for p in per_level]
-        axes = [c for c in frames[-1] if c not in _RESULT_COLUMNS]
-        ref = frames[-1].iloc[0] if len(frames[-1]) else None
+        if frames[-1].empty:
+            continue
+        columns = list(frames[-1].columns)          # parameter_table's: study, the axes, status, ...
+        axes = columns[columns.index("study") + 1:columns.index("status")]
+        ref = frames[-1].iloc[0]
         for i, (_, run) in enumerate(frames[-1].iterrows()):
             row = {"study": study, "run": _label_from_columns(run, axes, ref)}
             for k, frame in enumerate(frames):
@@ -196,11 +199,6 @@ def parameters_under_refinement(levels: list[dict]) -> pd.DataFrame:
                     row[f"{answer}: holds"] = "-" if "-" in (a, b) else ("yes" if a == b else f"no: {a} -> {b}")
             rows.append(row)
     return pd.DataFrame(rows)
-
-
-_RESULT_COLUMNS = {"study", "status", "c_R (m/s)", "c_p (m/s)", "forward fronts", "forward median (m/s)",
-                   "v / c_R", "v / c_p", "fastest forward / c_p", "rebound fronts", "rebound / forward",
-                   "crossing frequency (Hz)", "Ft/Fn", "slip in contact", "point", *ANSWERS}
 
 
 def _label_from_columns(run: pd.Series, columns: list[str], ref: pd.Series | None) -> str:
