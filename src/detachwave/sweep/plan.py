@@ -108,7 +108,9 @@ def _base_dict(base: str, sweep_path: Path) -> dict:
     return read_toml(path)
 
 
-def _check_axes(axes: Any, mode: str, source: str) -> dict[str, tuple]:
+def check_axes(axes: Any, mode: str, source: str) -> dict[str, tuple]:
+    """The axes of a sweep (or of a reproduction study): known keys, non-empty lists, equal
+    lengths in mode "zip"; raises UserInputError naming ``source``."""
     if not isinstance(axes, dict):
         raise UserInputError(f"{source}: [axes] must be a table of \"section.key\" = [values]")
     out = {}
@@ -182,7 +184,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         raise UserInputError(f"{source}: [set] must be a table of \"section.key\" = value")
     for name in fixed:
         check_key(name, f"{source}: [set]")
-    axes = _check_axes(data.get("axes", {}), mode, source)
+    axes = check_axes(data.get("axes", {}), mode, source)
     both = sorted(set(axes) & set(fixed))
     if both:
         raise UserInputError(f"{source}: {', '.join(both)} is both an axis and in [set]; keep one")

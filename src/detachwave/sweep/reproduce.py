@@ -46,7 +46,6 @@ PRESETS = ("converged", "paper")
 DEFAULT_PRESET = "converged"
 PRESET_KEYS = ("name", "description", "set", "reference", "studies", "quick")
 STUDY_KEYS = ("description", "set", "axes", "mode", "skip")
-MODES = ("product", "zip")
 STATE = "reproduce.json"
 PAGE = "reproduction.md"
 NUMBERS = "reproduction.json"
@@ -128,6 +127,7 @@ def load_preset(preset: str | Path = DEFAULT_PRESET, quick: bool = False) -> Pre
     """Parse and check a preset (keys, studies, axes); with ``quick`` its [quick] part applied.
     Raises UserInputError naming the file and the key."""
     from detachwave.config.load import tomllib
+    from detachwave.sweep.plan import MODES, check_axes
 
     path = preset_path(preset)
     text = path.read_text()
@@ -166,17 +166,11 @@ def load_preset(preset: str | Path = DEFAULT_PRESET, quick: bool = False) -> Pre
         axes = _table(q.get("axes"), here) or _table(body.get("axes"), here)
         if not axes:
             raise UserInputError(f"{here}: no [axes]; a study sweeps at least one key")
-        for key, values in axes.items():
-            if not isinstance(values, list) or not values:
-                raise UserInputError(f"{here}: axis '{key}' must be a non-empty list, got {values!r}")
-        _check_flat(axes, f"{here}: [axes]")
         mode = q.get("mode", body.get("mode", "product"))
         if mode not in MODES:
             raise UserInputError(f"{here}: mode = {mode!r} is not allowed; use \"product\" (every "
                                  "combination of the axes) or \"zip\" (the axes element by element)")
-        if mode == "zip" and len({len(v) for v in axes.values()}) > 1:
-            raise UserInputError(f"{here}: mode = \"zip\" needs axes of equal length, got "
-                                 + ", ".join(f"{k}: {len(v)}" for k, v in axes.items()))
+        check_axes(axes, mode, f"{here}: [axes]")       # the sweep file's own check of its axes
         for key in axes:
             merged.pop(key, None)             # an axis wins over a fixed value of the preset
         plans.append(StudyPlan(name, str(body.get("description", name)), merged, dict(axes), mode))
