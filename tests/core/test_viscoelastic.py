@@ -249,10 +249,11 @@ def _periodic_chain(n_el, h):
     return m, conn, mass, X[bottom, 0]
 
 
-def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8):
+def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8, kelvin_voigt_time=0.0):
     """Drive u_y = a s(t) sin(w t) at x = 0 of the periodic chain (a plane S wave along x), record
     u_y at x1 = 1 and x2 = 2 wavelengths, and fit a sin(w t) + b cos(w t) over 3 periods of the
-    steady part before the end's reflection returns. Returns (x, complex amplitudes)."""
+    steady part before the end's reflection returns. ``kelvin_voigt_time``: the kernels' Kelvin-Voigt
+    t_d (s; the step is cut to its stable value). Returns (x, complex amplitudes)."""
     w = 2 * np.pi * freq
     cs = np.sqrt(MU / MAT.density)
     lam = cs / freq
@@ -261,7 +262,8 @@ def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8):
     m, conn, mass, xs = _periodic_chain(n_el, h)
     cq, geo = q4.pack(conn, m.B, m.gamma, m.area, m.k_hg, m.length)
     ne, nn = n_el, n_el + 1
-    dt = 0.5 * h / CD
+    xi = kelvin_voigt_time * CD / m.length.min()
+    dt = 0.5 * h / CD * (np.sqrt(1 + xi * xi) - xi)
     period = 1 / freq
     t_ramp = 2 * period
     stations = [per_wavelength, 2 * per_wavelength]
@@ -278,11 +280,11 @@ def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8):
         s = min(1.0, t / t_ramp)
         u[0, 1] = amplitude * s * s * (3 - 2 * s) * np.sin(w * t)
         if ppar.shape[1]:
-            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
-                                            f, vis, J, es, eh, evd, st, ppar, dt)
+            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, kelvin_voigt_time, dt,
+                                            False, f, vis, J, es, eh, evd, st, ppar, dt)
         else:
-            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, 0.0, dt, False,
-                                            f, vis, J, es, eh, evd, *elements.no_prony(), dt)
+            elements.element_forces_scatter(u, v, cq, geo, MU, KB, MAT.density, CD, 0.0, 0.0, kelvin_voigt_time, dt,
+                                            False, f, vis, J, es, eh, evd, *elements.no_prony(), dt)
         if t >= t_fit0:
             rec.append(u[stations, 1].copy())
             times.append(t)
@@ -335,6 +337,41 @@ def test_elastic_chain_carries_the_wave_unattenuated():
     re_k = (phase + 2 * np.pi * np.round((w / cs * dx - phase) / (2 * np.pi))) / dx
     assert w / re_k == pytest.approx(cs, rel=5e-3)
     assert abs(np.log(np.abs(Z[1] / Z[0]))) < 1e-2
+
+
+def _speed_and_attenuation(x, Z, w, k_guess):
+    """(phase speed w / Re k (m/s), Im k (1/m)) between the two stations, the phase unwrapped about k_guess."""
+    dx = x[1] - x[0]
+    phase = -np.angle(Z[1] / Z[0])
+    re_k = (phase + 2 * np.pi * np.round((k_guess * dx - phase) / (2 * np.pi))) / dx
+    return w / re_k, -np.log(np.abs(Z[1] / Z[0])) / dx
+
+
+def test_kelvin_voigt_shear_wave_follows_its_complex_modulus():
+    """material.kelvin_voigt_time t_v: a harmonic plane S wave at w t_v = 0.15 against
+    k = w sqrt(rho / mu*), mu* = mu (1 + i w t_v), at 20 and 40 elements per wavelength. The speed
+    is taken relative to the elastic chain at the same resolution (the chain's own dispersion, -0.4 %
+    and -0.1 %, cancels; what is left is the viscous term's half-step lag, O(w dt): measured +0.03 %
+    and +0.007 %), so 0.1 % against the 0.84 % by which the viscous speed differs from the elastic
+    one. The attenuation (a 37 % amplitude loss per wavelength) converges at second order in h:
+    measured +1.2 % and +0.29 %, asserted within 2 % and 0.5 % and falling by at least 3x."""
+    freq = 2000.0
+    w = 2 * np.pi * freq
+    t_v = 0.15 / w
+    cs = np.sqrt(MU / MAT.density)
+    k = w * np.sqrt(MAT.density / (MU * (1 + 1j * w * t_v)))
+    k = k.real - 1j * abs(k.imag)
+    assert abs((w / k.real) / cs - 1) > 8e-3
+    errors = []
+    for per_wavelength in (20, 40):
+        x, Z = _chain_wave(np.zeros((3, 0)), freq, per_wavelength=per_wavelength, wavelengths=6,
+                           kelvin_voigt_time=t_v)
+        x0, Z0 = _chain_wave(np.zeros((3, 0)), freq, per_wavelength=per_wavelength, wavelengths=6)
+        c_kv, att_kv = _speed_and_attenuation(x, Z, w, k.real)
+        c_el, _ = _speed_and_attenuation(x0, Z0, w, w / cs)
+        assert c_kv / c_el == pytest.approx((w / k.real) / cs, abs=1e-3)
+        errors.append(abs(att_kv / -k.imag - 1))
+    assert errors[0] < 0.02 and errors[1] < 0.005 and errors[0] > 3 * errors[1]
 
 
 # ----------------------------------------------------------------------------- energy

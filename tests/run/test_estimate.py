@@ -67,7 +67,8 @@ def test_scaled_mesh_fallback_within_25_percent(monkeypatch, kind, sizes):
 
 
 @pytest.mark.parametrize("overrides", [[], ["geometry.element_size_contact=2e-4"],
-                                       ["geometry.kind='block'"]])
+                                       ["geometry.kind='block'"],
+                                       ["material.kelvin_voigt_time=1.5e-7", "solver.mesh_damping_ratio=0"]])
 def test_time_step_within_10_percent_of_the_setup(overrides):
     config = dw.load_config(overrides=overrides)
     est = es.estimate(config)
@@ -76,6 +77,20 @@ def test_time_step_within_10_percent_of_the_setup(overrides):
     end = config.loading.indentation_time + config.loading.hold_time + config.loading.ramp_time + \
         config.loading.sliding_time
     assert est.n_steps == int(np.ceil(end / est.time_step))
+
+
+def test_kelvin_voigt_time_adds_to_the_mesh_damping_and_cuts_the_stable_step():
+    """material.kelvin_voigt_time t_v is added to the mesh damping's beta (it does not scale with the
+    mesh), and the stable step is the damped one of every element, min L / c_d (sqrt(1 + xi^2) - xi)
+    with xi = b1 + beta c_d / L, worked here from the model's lengths."""
+    t_v = 1.5e-7
+    base = build(dw.load_config(overrides=["geometry.element_size_contact=2e-4"]))
+    kv = build(dw.load_config(overrides=["geometry.element_size_contact=2e-4", f"material.kelvin_voigt_time={t_v}"]))
+    assert kv.stiffness_damping_time == pytest.approx(base.stiffness_damping_time + t_v, rel=1e-12)
+    L, cd = kv.model.length, kv.model.dilatational_speed
+    xi = kv.config.solver.bulk_viscosity_linear + kv.stiffness_damping_time * cd / L
+    assert kv.stable_step == pytest.approx(np.min(L / cd * (np.sqrt(1 + xi * xi) - xi)), rel=1e-12)
+    assert kv.stable_step < 0.95 * base.stable_step             # 0.90 x here: xi rises from 0.26 to 0.35
 
 
 def test_refused_when_the_estimate_exceeds_available_memory(monkeypatch, tmp_path):

@@ -97,6 +97,8 @@ class Material(_Section):
     prony_g: list[float] = Field(default_factory=list)      # 1, shear relaxation weights g_i
     prony_tau: list[float] = Field(default_factory=list)    # s, relaxation times tau_i
     prony_k: list[float] = Field(default_factory=list)      # 1, bulk relaxation weights k_i (empty = none)
+    # Kelvin-Voigt viscosity of the material, a retardation time (s): not a fraction of the mesh
+    kelvin_voigt_time: float = Field(0.0, ge=0, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _prony(self):

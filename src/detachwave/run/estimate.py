@@ -32,7 +32,7 @@ Constants (measured, see there):
   in the run): 644 MB measured for 140,614 Q4 elements (estimate 655 MB), 810 MB for 540,864 Q4
   (954 MB), 760 MB for 147,556 H8 (899 MB): on the safe side by up to ~20 %;
 * time step: ``safety * 0.8 * (h / sqrt 2) / c_p * (sqrt(1 + xi^2) - xi)`` with
-  ``xi = bulk_viscosity_linear + mesh_damping_ratio``, the stable-step formula of
+  ``xi = bulk_viscosity_linear + mesh_damping_ratio + kelvin_voigt_time c_p / L``, the stable-step formula of
   :class:`~detachwave.model.StableStep` for a square element of side ``h`` (characteristic length
   area / diagonal); the factor 0.78 is the measured ratio for the mapped elements under the arc
   (0.76-0.80 on half-disks of 5k-38k elements; 3D hemisphere: 0.71; blocks: 1). Penalty contact and load control (which repeats
@@ -330,7 +330,7 @@ def time_step_of(config: Config) -> float:
         dim = g.dimension
         shape = 1.0 if g.kind == "block" else STEP_SHAPE_FACTOR[dim]
         length = shape * g.element_size_contact / math.sqrt(dim)
-    xi = sv.bulk_viscosity_linear + sv.mesh_damping_ratio
+    xi = sv.bulk_viscosity_linear + sv.mesh_damping_ratio + config.material.kelvin_voigt_time * c_p / length
     stable = length / c_p * (math.sqrt(1 + xi * xi) - xi)
     if sv.time_step > 0:
         return sv.time_step

@@ -41,7 +41,7 @@ class Setup:
     grid: np.ndarray            # kymograph x grid (m)
     stable_step: float          # s, elastic stable step (with bulk viscosity), before safety
     penalty_step: float         # s, stable step with the penalty springs (substrate, self-contact; inf for none)
-    stiffness_damping_time: float   # s, t_d of the Kelvin-Voigt mesh damping (mesh_damping_ratio x L_min / c_p)
+    stiffness_damping_time: float   # s, t_d of the Kelvin-Voigt damping (kelvin_voigt_time + mesh_damping_ratio x L_min / c_p)
     quality: dict
     arm: object = None          # loading.mode = "pendulum": the arm (run/pendulum.py Arm), else None
 
@@ -92,11 +92,12 @@ def contact_spec(config: Config, material: NeoHookean, bottom: np.ndarray, tribu
 
 
 def stable_steps(config: Config, model, contact: ContactSpec) -> tuple[float, float, float]:
-    """(the mesh damping's stiffness_damping_time t_d = mesh_damping_ratio x L_min / c_p (s), the
-    elastic stable step (s), the stable step with the penalty springs (s, inf for kinematic
-    contact)), before the safety factor."""
+    """(the Kelvin-Voigt stiffness_damping_time t_d = material.kelvin_voigt_time + mesh_damping_ratio
+    x L_min / c_p (s), the elastic stable step (s), the stable step with the penalty springs (s, inf
+    for kinematic contact)), before the safety factor."""
     sv = config.solver
-    damping_time = sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed
+    damping_time = (config.material.kelvin_voigt_time
+                    + sv.mesh_damping_ratio * model.length.min() / model.dilatational_speed)
     stable = model.stable_time_step(sv.bulk_viscosity_linear, damping_time)
     penalty_step = np.inf
     if contact.penalty_stiffness > 0:
