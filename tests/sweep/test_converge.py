@@ -47,6 +47,8 @@ def test_files_hold_the_levels(study):
     assert order["quantity"].tolist() == list(QUANTITIES)
     md = (study / "converge.md").read_text()
     assert "| 0.8 |" in md and "| 0.4 |" in md and "GCI" in md
+    assert "criteria met" in md and "no level blows up" in md
+    assert [c["quantity"] for c in summary["criteria"]][-1] == "no_blow_up"
     assert (study / "kymographs.png").stat().st_size > 10_000
     # the study is a sweep folder: one point per level, both done
     sweep = pd.read_csv(study / "sweep.csv")
@@ -158,3 +160,57 @@ def test_common_window():
     # the last level never reached sliding (3.6 ms): it does not cut the window
     assert common_window(states, [3.6e-3] * 4) == 4.2e-3
     assert math.isnan(common_window([{"end_time": math.nan}], [3.6e-3]))
+
+
+def _level(state="completed", **metrics):
+    from detachwave.sweep.converge import LevelResult
+
+    class _P:                      # criteria() reads a level's id only when it did not complete
+        id = "h-test"
+    return LevelResult(_P(), {"status": state, "end_time": 9.6e-3}, metrics)
+
+
+def test_criteria_between_the_two_finest_levels():
+    """The acceptance table against changes worked by hand: relative (fine - coarse) / fine, the
+    slip fraction absolute, the crossing frequency also within the combined standard error, a
+    quantity missing at one level not met, and a blow-up at any level."""
+    from detachwave.sweep.converge import TOLERANCES, criteria, criteria_rows, parse_tolerances
+
+    base = dict(onset_time=1.00e-3, forward_speed_median=20.0, rebound_speed_median=14.0,
+                front_frequency=8000.0, front_frequency_uncertainty=100.0, ft_fn_mean=0.50,
+                slip_fraction_in_contact=0.10)
+    fine = dict(onset_time=1.025e-3, forward_speed_median=20.5, rebound_speed_median=math.nan,
+                front_frequency=7000.0, front_frequency_uncertainty=1500.0, ft_fn_mean=0.51,
+                slip_fraction_in_contact=0.125)
+    rows = {r["quantity"]: r for r in criteria([_level(**base), _level(**base), _level(**fine)])}
+    assert rows["onset_time"]["change"] == pytest.approx(0.025e-3 / 1.025e-3)       # 2.44 % > 2 %
+    assert not rows["onset_time"]["met"]
+    assert rows["forward_speed_median"]["change"] == pytest.approx(0.5 / 20.5)      # 2.44 % < 3 %
+    assert rows["forward_speed_median"]["met"]
+    assert not rows["rebound_speed_median"]["met"]
+    assert rows["rebound_speed_median"]["how"] == "not measured at both levels"
+    # -14.3 %, but 1000 Hz against sqrt(100^2 + 1500^2) = 1503 Hz: 0.67 standard errors
+    assert rows["front_frequency"]["change"] == pytest.approx(-1000 / 7000)
+    assert rows["front_frequency"]["met"] and "0.67 standard errors" in rows["front_frequency"]["how"]
+    assert rows["ft_fn_mean"]["met"]                                                # 1.96 %
+    assert rows["slip_fraction_in_contact"]["change"] == pytest.approx(0.025)       # absolute
+    assert not rows["slip_fraction_in_contact"]["met"]
+    assert rows["no_blow_up"]["met"]
+    head, table = criteria_rows(list(rows.values()))
+    assert len(head) == 5 and len(table) == len(TOLERANCES) + 1
+    assert table[0][:4] == ["onset (ms)", "1.000 -> 1.025", "+2.4%", "2 %"]
+    # a blow-up at the coarsest level fails the last criterion; looser tolerances pass the onset
+    rows = {r["quantity"]: r for r in criteria([_level("blew up", **base), _level(**base), _level(**fine)],
+                                               parse_tolerances(["onset_time=0.03"]))}
+    assert rows["onset_time"]["met"] and not rows["no_blow_up"]["met"]
+    assert criteria([_level(**base)]) == []
+
+
+@pytest.mark.parametrize("item", ["onset=0.02", "onset_time", "onset_time=0", "onset_time=x",
+                                  "ft_fn_mean=-1", "ft_fn_mean=nan"])
+def test_bad_tolerance_is_refused(item, tmp_path):
+    from detachwave.sweep.converge import parse_tolerances
+
+    with pytest.raises(UserInputError, match="--tolerance"):
+        parse_tolerances([item])
+    assert main(["converge", "demo", "-o", str(tmp_path / "s"), "--dry-run", "--tolerance", item]) == 2

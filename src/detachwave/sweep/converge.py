@@ -23,7 +23,7 @@ Layout of DIR (a sweep folder, :mod:`detachwave.sweep.store`, plus the study's o
     base.toml            the config the study started from (CONFIG; absent for demo bases)
     converge.csv         one row per level (element sizes, cost, status, the quantities)
     converge_order.csv   one row per quantity (values by level, status, p, change, GCI, f_ext)
-    converge.md          both tables in markdown
+    converge.md          the tables in markdown, with the acceptance criteria (TOLERANCES)
     converge.json        the study: levels, window, quantities, convergence, notes
     kymographs.<fmt>     the kymographs of all levels side by side (same axes and colour scale)
 """
@@ -65,6 +65,11 @@ QUANTITIES = {
 }
 # quantities compared by their absolute change (a fraction near 0 has no useful relative change)
 ABSOLUTE = ("slip_fraction_in_contact",)
+# the acceptance tolerances between the two finest levels (relative changes, absolute for ABSOLUTE):
+# the criteria a converged demo must meet (the crossing frequency also passes within the two
+# levels' combined standard error); --tolerance NAME=VALUE changes them
+TOLERANCES = {"onset_time": 0.02, "forward_speed_median": 0.03, "rebound_speed_median": 0.05,
+              "front_frequency": 0.05, "ft_fn_mean": 0.03, "slip_fraction_in_contact": 0.02}
 
 
 @dataclass(frozen=True)
@@ -531,6 +536,79 @@ def frequency_check(results: list[LevelResult]) -> dict | None:
             "in_standard_errors": abs(f1 - f2) / combined if combined > 0 else math.nan}
 
 
+def parse_tolerances(items: Iterable[str]) -> dict[str, float]:
+    """:data:`TOLERANCES` with the ``NAME=VALUE`` items of ``--tolerance`` applied (VALUE > 0,
+    a fraction; absolute for the slip fraction)."""
+    tolerances = dict(TOLERANCES)
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in QUANTITIES:
+            raise UserInputError(f"--tolerance {item!r}: expected NAME=VALUE with NAME one of "
+                                 f"{', '.join(QUANTITIES)}")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (value > 0 and math.isfinite(value)):
+            raise UserInputError(f"--tolerance {item!r}: VALUE must be a number > 0 (a fraction, "
+                                 f"e.g. 0.03 for 3 %; absolute for {', '.join(ABSOLUTE)})")
+        tolerances[name] = value
+    return tolerances
+
+
+def criteria(results: list[LevelResult], tolerances: dict[str, float] | None = None) -> list[dict]:
+    """Each tolerance checked between the two finest levels, then "no level blows up" over all of
+    them. A row: quantity, tolerance, coarse and fine values, change ((fine - coarse) / fine, or
+    fine - coarse for :data:`ABSOLUTE`), met (bool) and how (text). A quantity missing at either
+    level is not met."""
+    if len(results) < 2:
+        return []
+    tolerances = TOLERANCES if tolerances is None else tolerances
+    coarse, fine = results[-2].metrics, results[-1].metrics
+    freq = frequency_check(results)
+    rows = []
+    for name, tol in tolerances.items():
+        c, f = _num(coarse.get(name)), _num(fine.get(name))
+        change = f - c if name in ABSOLUTE else ((f - c) / f if f != 0 else math.nan)
+        met = math.isfinite(change) and abs(change) <= tol
+        how = "within the tolerance" if met else ("not measured at both levels" if not math.isfinite(change)
+                                                 else "outside the tolerance")
+        if name == "front_frequency" and not met and freq and _num(freq["in_standard_errors"]) <= 1.0:
+            met, how = True, (f"within the combined standard error "
+                              f"({freq['in_standard_errors']:.2f} standard errors)")
+        rows.append({"quantity": name, "tolerance": tol, "absolute": name in ABSOLUTE, "coarse": c,
+                     "fine": f, "change": change, "met": met, "how": how})
+    bad = [r for r in results if r.state["status"] != "completed"]
+    rows.append({"quantity": "no_blow_up", "tolerance": math.nan, "absolute": False, "coarse": math.nan,
+                 "fine": math.nan, "change": math.nan, "met": not bad,
+                 "how": ("every level completed" if not bad else
+                         "; ".join(f"{r.point.id}: {_status_text(r)}" for r in bad))})
+    return rows
+
+
+def criteria_rows(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the criteria table (display units)."""
+    head = ["criterion (two finest levels)", "coarse -> fine", "change", "tolerance", "met"]
+    out = []
+    for r in rows:
+        name = r["quantity"]
+        if name == "no_blow_up":
+            out.append(["no level blows up", "-", "-", "-", "yes" if r["met"] else f"no ({r['how']})"])
+            continue
+        header, scale, spec = DISPLAY[name]
+        if r["absolute"]:
+            change, tol = _fmt(r["change"], "+.3f"), f"{r['tolerance']:g}"
+        else:
+            change, tol = _fmt(r["change"], "+.1%"), f"{100 * r['tolerance']:g} %"
+        met = "yes" if r["met"] else "no"
+        if r["how"] not in ("within the tolerance", "outside the tolerance"):
+            met += f" ({r['how']})"
+        out.append([header, f"{_fmt(r['coarse'], spec, scale)} -> {_fmt(r['fine'], spec, scale)}",
+                    change, tol, met])
+    return head, out
+
+
 def git_commit() -> str:
     import subprocess
     try:
@@ -557,7 +635,7 @@ def _jsonable(value):
 
 
 def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir: Path,
-                 command: str = "") -> dict[str, Convergence]:
+                 command: str = "", tolerances: dict[str, float] | None = None) -> dict[str, Convergence]:
     """converge.csv, converge_order.csv, converge.md and converge.json."""
     from detachwave._version import __version__
 
@@ -568,6 +646,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
     t0 = next((float(r.ds.attrs["sliding_start_time"]) for r in results if r.ds is not None),
               math.nan)
     freq = frequency_check(results)
+    checks = criteria(results, tolerances)
     commit = git_commit()
     text = [f"# Convergence study: {study.source}", "",
             f"{len(results)} levels, refinement ratio {study.ratio:g}; quantities over the common "
@@ -585,6 +664,10 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
                  f"{freq['difference_hz']:.4g} Hz against a combined standard error of "
                  f"{_fmt(freq['combined_standard_error_hz'], '.3g')} Hz "
                  f"({_fmt(freq['in_standard_errors'], '.2f')} standard errors).", ""]
+    if checks:
+        n_met = sum(r["met"] for r in checks)
+        text += [f"Acceptance between the two finest levels: {n_met} of {len(checks)} criteria met.", "",
+                 _markdown(*criteria_rows(checks)), ""]
     notes = list(study.notes) + [f"level {r.point.id}: {r.state['status']}: {r.state.get('error')}"
                                  for r in results if r.state["status"] in ("failed", "blew up")]
     if notes:
@@ -600,7 +683,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
                            "element_size_far": r.point.config.geometry.element_size_far,
                            **r.state, **r.metrics} for k, r in enumerate(results)],
         "convergence": {name: c.as_dict() for name, c in conv.items()},
-        "front_frequency_two_finest": freq, "notes": notes,
+        "front_frequency_two_finest": freq, "criteria": checks, "notes": notes,
     }
     store.write_json_atomic(out_dir / "converge.json", _jsonable(summary))
     return conv
@@ -672,9 +755,10 @@ def _contact_extent(shown: list[LevelResult], t0: float, pad: float = 0.25) -> t
 
 # ---- console ----------------------------------------------------------------------------------
 
-def print_tables(results: list[LevelResult], conv: dict[str, Convergence], out_dir: Path) -> None:
-    """The levels (one column each: the table of converge.md transposed, to fit a terminal) and
-    the convergence of each quantity."""
+def print_tables(results: list[LevelResult], conv: dict[str, Convergence], out_dir: Path,
+                 tolerances: dict[str, float] | None = None) -> None:
+    """The levels (one column each: the table of converge.md transposed, to fit a terminal), the
+    convergence of each quantity and the acceptance criteria."""
     from rich.console import Console
     from rich.table import Table
 
@@ -694,6 +778,15 @@ def print_tables(results: list[LevelResult], conv: dict[str, Convergence], out_d
     for row in rows:
         table.add_row(*row)
     console.print(table)
+    checks = criteria(results, tolerances)
+    if checks:
+        head, rows = criteria_rows(checks)
+        table = Table(title=f"acceptance: {sum(r['met'] for r in checks)} of {len(checks)} criteria met")
+        for col in head:
+            table.add_column(col, justify="right")
+        for row in rows:
+            table.add_row(*row)
+        console.print(table)
 
 
 def print_dry_run(study: Study) -> None:
@@ -732,8 +825,10 @@ def print_dry_run(study: Study) -> None:
 def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float = 2.0,
              overrides: Iterable[str] = (), quick: bool = False, resume: bool = False,
              retry_failed: bool = False, workers: int | None = 1, scheduler: str | None = None,
-             progress: bool = True, figure_format: str = "png", command: str = ""):
-    """Run (or resume) a convergence study into ``out_dir`` and write its tables and figure.
+             progress: bool = True, figure_format: str = "png", command: str = "",
+             tolerances: dict[str, float] | None = None):
+    """Run (or resume) a convergence study into ``out_dir`` and write its tables and figure
+    (``tolerances``: the acceptance criteria, :data:`TOLERANCES` by default).
 
     Returns ``(results, convergence, outcome)``: the :class:`LevelResult` of each level
     (coarsest first), the :class:`~detachwave.analysis.convergence.Convergence` of each quantity
@@ -753,7 +848,7 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
         collect(out_dir)
         results, t_end = measure(study, out_dir)
         try:
-            conv = write_tables(study, results, t_end, out_dir, command)
+            conv = write_tables(study, results, t_end, out_dir, command, tolerances)
             kymograph_figure(results, t_end, out_dir, figure_format)
         finally:
             for r in results:
@@ -779,11 +874,13 @@ def register(app) -> None:
             retry_failed: bool = typer.Option(False, "--retry-failed", help="Rerun levels that failed (a blow-up is a result and is kept)."),
             workers: int = typer.Option(1, "--workers", help="Levels run side by side on a local cluster."),
             scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running dask scheduler."),
+            tolerance: Optional[List[str]] = typer.Option(None, "--tolerance", help="Acceptance tolerance between the two finest levels, NAME=VALUE (repeatable; a fraction, absolute for slip_fraction_in_contact); NAME one of " + ", ".join(QUANTITIES) + "; defaults: " + ", ".join(f"{k}={v:g}" for k, v in TOLERANCES.items()) + "."),
             dry_run: bool = typer.Option(False, "--dry-run", help="List the levels with their element sizes and estimated cost, and stop."),
             no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
             figure_format: str = format_option()) -> None:
         """Run the case at successively refined meshes; observed order and GCI of each quantity."""
         figure_format = check_format(figure_format)
+        tolerances = parse_tolerances(tolerance or ())
         if dry_run:
             print_dry_run(plan_study(config, levels, ratio, set_ or (), quick, out))
             return
@@ -791,11 +888,12 @@ def register(app) -> None:
             config, out, levels=levels, ratio=ratio, overrides=set_ or (), quick=quick,
             resume=resume, retry_failed=retry_failed,
             workers=None if scheduler else workers, scheduler=scheduler,
-            progress=not no_progress, figure_format=figure_format,
+            progress=not no_progress, figure_format=figure_format, tolerances=tolerances,
             command=" ".join(["detachwave converge", config, "-o", str(out), "--levels", str(levels),
                               "--ratio", f"{ratio:g}", *(["--quick"] if quick else []),
-                              *(f"--set {item}" for item in set_ or ())]))
-        print_tables(results, conv, out)
+                              *(f"--set {item}" for item in set_ or ()),
+                              *(f"--tolerance {item}" for item in tolerance or ())]))
+        print_tables(results, conv, out, tolerances)
         typer.echo(f"tables: {out / 'converge.md'} (converge.csv, converge_order.csv, "
                    f"converge.json); kymographs: {out / ('kymographs.' + figure_format)}")
         if outcome.failed:
