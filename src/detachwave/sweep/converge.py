@@ -575,8 +575,8 @@ def criteria(results: list[LevelResult], tolerances: dict[str, float] | None = N
         how = "within the tolerance" if met else ("not measured at both levels" if not math.isfinite(change)
                                                  else "outside the tolerance")
         if name == "front_frequency" and not met and freq and _num(freq["in_standard_errors"]) <= 1.0:
-            met, how = True, (f"within the combined standard error "
-                              f"({freq['in_standard_errors']:.2f} standard errors)")
+            met, how = True, (f"within the combined standard error: "
+                              f"{freq['in_standard_errors']:.2f} standard errors")
         rows.append({"quantity": name, "tolerance": tol, "absolute": name in ABSOLUTE, "coarse": c,
                      "fine": f, "change": change, "met": met, "how": how})
     bad = [r for r in results if r.state["status"] != "completed"]
