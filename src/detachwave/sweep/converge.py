@@ -184,7 +184,8 @@ def _notes(config) -> list[str]:
         notes.append(f"solver.mesh_damping_ratio = {ratio:g} sets the damping from the mesh "
                      "(beta = ratio x L_min / c_p): the material's viscosity halves with the "
                      "element size, so the levels are not the same material; set it to 0 for a "
-                     "study of the mesh alone")
+                     "study of the mesh alone (material.kelvin_voigt_time, in s, is a viscosity "
+                     "of the material that stays put)")
     tol = getattr(config.output, "contact_tolerance", 0.0) or 0.0
     if tol > 0:
         notes.append(f"output.contact_tolerance = {tol:g} counts gaps below {tol:g} x "
