@@ -300,6 +300,14 @@ def _chain_wave(ppar, freq, amplitude=1e-6, per_wavelength=40, wavelengths=8, ke
     return xs[stations], Z
 
 
+def _speed_and_attenuation(x, Z, w, k_guess):
+    """(phase speed w / Re k (m/s), Im k (1/m)) between the two stations, the phase unwrapped about k_guess."""
+    dx = x[1] - x[0]
+    phase = -np.angle(Z[1] / Z[0])
+    re_k = (phase + 2 * np.pi * np.round((k_guess * dx - phase) / (2 * np.pi))) / dx
+    return w / re_k, -np.log(np.abs(Z[1] / Z[0])) / dx
+
+
 def test_plane_shear_wave_speed_and_attenuation_follow_the_complex_modulus():
     """A harmonic plane S wave at w tau = 1 (the loss peak of the term): between two stations one
     wavelength apart the phase gives Re k and the amplitude ratio Im k, against
@@ -315,12 +323,9 @@ def test_plane_shear_wave_speed_and_attenuation_follow_the_complex_modulus():
     mu_star = MU * (1 - g) + MU * g * 1j * w * tau / (1 + 1j * w * tau)
     k = w * np.sqrt(MAT.density / mu_star)
     k = k.real - 1j * abs(k.imag)
-    dx = x[1] - x[0]
-    # the phase lag over dx is Re(k) dx ~ 2 pi (+ a little): unwrap about 2 pi
-    phase = -np.angle(Z[1] / Z[0])
-    re_k = (phase + 2 * np.pi * np.round((k.real * dx - phase) / (2 * np.pi))) / dx
-    im_k = -np.log(np.abs(Z[1] / Z[0])) / dx
-    c_meas, c_true = w / re_k, w / k.real
+    # the phase lag over the stations' distance is Re(k) dx ~ 2 pi (+ a little): unwrap about it
+    c_meas, im_k = _speed_and_attenuation(x, Z, w, k.real)
+    c_true = w / k.real
     assert c_meas == pytest.approx(c_true, rel=3e-3)
     assert im_k == pytest.approx(-k.imag, rel=1e-2)
     assert abs(w / k.real - np.sqrt(MU / MAT.density)) > 0.05 * np.sqrt(MU / MAT.density)
@@ -333,18 +338,9 @@ def test_elastic_chain_carries_the_wave_unattenuated():
     x, Z = _chain_wave(np.zeros((3, 0)), freq, per_wavelength=20, wavelengths=6)
     w, dx = 2 * np.pi * freq, x[1] - x[0]
     cs = np.sqrt(MU / MAT.density)
-    phase = -np.angle(Z[1] / Z[0])
-    re_k = (phase + 2 * np.pi * np.round((w / cs * dx - phase) / (2 * np.pi))) / dx
-    assert w / re_k == pytest.approx(cs, rel=5e-3)
-    assert abs(np.log(np.abs(Z[1] / Z[0]))) < 1e-2
-
-
-def _speed_and_attenuation(x, Z, w, k_guess):
-    """(phase speed w / Re k (m/s), Im k (1/m)) between the two stations, the phase unwrapped about k_guess."""
-    dx = x[1] - x[0]
-    phase = -np.angle(Z[1] / Z[0])
-    re_k = (phase + 2 * np.pi * np.round((k_guess * dx - phase) / (2 * np.pi))) / dx
-    return w / re_k, -np.log(np.abs(Z[1] / Z[0])) / dx
+    c_meas, im_k = _speed_and_attenuation(x, Z, w, w / cs)
+    assert c_meas == pytest.approx(cs, rel=5e-3)
+    assert abs(im_k * dx) < 1e-2                   # |ln |Z1 / Z0||: no attenuation
 
 
 def test_kelvin_voigt_shear_wave_follows_its_complex_modulus():
