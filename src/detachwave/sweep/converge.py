@@ -70,6 +70,8 @@ ABSOLUTE = ("slip_fraction_in_contact",)
 # levels' combined standard error); --tolerance NAME=VALUE changes them
 TOLERANCES = {"onset_time": 0.02, "forward_speed_median": 0.03, "rebound_speed_median": 0.05,
               "front_frequency": 0.05, "ft_fn_mean": 0.03, "slip_fraction_in_contact": 0.02}
+# a criterion's plain verdicts (any other "how" of a row is shown beside its "met")
+WITHIN, OUTSIDE = "within the tolerance", "outside the tolerance"
 
 
 @dataclass(frozen=True)
@@ -573,8 +575,7 @@ def criteria(results: list[LevelResult], tolerances: dict[str, float] | None = N
         c, f = _num(coarse.get(name)), _num(fine.get(name))
         change = f - c if name in ABSOLUTE else ((f - c) / f if f != 0 else math.nan)
         met = math.isfinite(change) and abs(change) <= tol
-        how = "within the tolerance" if met else ("not measured at both levels" if not math.isfinite(change)
-                                                 else "outside the tolerance")
+        how = WITHIN if met else ("not measured at both levels" if not math.isfinite(change) else OUTSIDE)
         if name == "front_frequency" and not met and freq and _num(freq["in_standard_errors"]) <= 1.0:
             met, how = True, (f"within the combined standard error: "
                               f"{freq['in_standard_errors']:.2f} standard errors")
@@ -603,7 +604,7 @@ def criteria_rows(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
         else:
             change, tol = _fmt(r["change"], "+.1%"), f"{100 * r['tolerance']:g} %"
         met = "yes" if r["met"] else "no"
-        if r["how"] not in ("within the tolerance", "outside the tolerance"):
+        if r["how"] not in (WITHIN, OUTSIDE):
             met += f" ({r['how']})"
         out.append([header, f"{_fmt(r['coarse'], spec, scale)} -> {_fmt(r['fine'], spec, scale)}",
                     change, tol, met])
