@@ -145,12 +145,13 @@ HERTZ = ["geometry.element_size_far=1e-3", "geometry.fine_zone_width=0.006", "lo
          "contact.static_friction=0", "contact.kinetic_friction=0", "output.frame_interval=1e-5"]
 
 
-def full_disk_indentation(h):
-    """Frictionless indentation of the full half-disk by 0.1 mm (b/R ~ 0.06), damped hold.
+def full_disk_indentation(h, extra=()):
+    """Frictionless indentation of the full half-disk by 0.1 mm (b/R ~ 0.06), damped hold
+    (``extra``: more overrides).
     Returns P' (N/m, the contact load averaged over the last 0.2 ms), Hertz b from P', b from the
     gap of the first open node (m), the last contact node's x (m) and the anchored diameter's
     vertical reaction (N/m, same average)."""
-    setup = build(detachwave.load_config(overrides=HERTZ + [f"geometry.element_size_contact={h}"]))
+    setup = build(detachwave.load_config(overrides=HERTZ + [f"geometry.element_size_contact={h}", *extra]))
     ig, top = setup.integrator, setup.mesh.boundary("top")
     ig.advance_to(setup.schedule.end - 2e-4)
     fn, reaction = [], []

@@ -15,7 +15,7 @@ from detachwave.errors import UserInputError
 from detachwave.sweep import store
 from detachwave.sweep.converge import (QUANTITIES, common_window, converge, failed_levels,
                                        level_sizes, level_state, levels_to_run, plan_study,
-                                       write_plan)
+                                       sweep_text, write_plan)
 
 TINY = ["geometry.element_size_contact=8e-4", "loading.indentation_time=4e-4",
         "loading.hold_time=2e-4", "loading.sliding_time=3e-4", "output.frame_interval=2e-6"]
@@ -99,6 +99,26 @@ def test_level_sizes():
     assert level_sizes(2e-3, 1e-3, 3, 2.0) == [(2e-3, 2e-3), (1e-3, 1e-3), (5e-4, 1e-3)]
     sizes = level_sizes(2e-4, 1e-3, 4, 1.5)
     assert [h for h, _ in sizes] == pytest.approx([2e-4 / 1.5 ** k for k in range(4)], rel=1e-11)
+
+
+def test_split_levels_are_the_coarsest_mesh_split(tmp_path):
+    """--refine split: level k is level 0's mesh split r^k times per edge (both element sizes
+    divided by r^k, geometry.subdivide = r^k), so its element count is r^(2k) times level 0's."""
+    from detachwave.mesh.body import build_mesh
+    assert level_sizes(2e-4, 1e-3, 3, 2, "split") == [(2e-4, 1e-3), (1e-4, 5e-4), (5e-5, 2.5e-4)]
+    plan = plan_study("demo", 3, 2.0, ["geometry.element_size_contact=8e-4"], out_dir=tmp_path, refine="split")
+    g = [p.config.geometry for p in plan.points]
+    assert [x.subdivide for x in g] == [1, 2, 4]
+    assert [x.element_size_contact for x in g] == [8e-4, 4e-4, 2e-4]
+    assert [x.element_size_far for x in g] == [1e-3, 5e-4, 2.5e-4]
+    counts = [build_mesh(x).n_elements for x in g[:2]]
+    assert counts[1] == 4 * counts[0]
+    assert plan.refine == "split" and "--refine split" in sweep_text(plan)
+    with pytest.raises(UserInputError, match="whole number"):
+        plan_study("demo", 3, 1.5, refine="split")
+    with pytest.raises(UserInputError, match="--refine"):
+        plan_study("demo", 3, 2.0, refine="nested")
+    assert main(["converge", "demo", "-o", str(tmp_path / "bad"), "--refine", "nested", "--dry-run"]) == 2
 
 
 def test_plan_checks_its_input(tmp_path):

@@ -25,6 +25,7 @@ class Geometry(_Section):
     element_size_far: float = Field(1e-3, gt=0)
     fine_zone_width: float = Field(0.024, ge=0)
     grading: float = Field(1.15, gt=1.0, le=2.0)
+    subdivide: int = Field(1, ge=1, le=64)        # parts per element edge of a nested refinement (mesh/subdivide.py)
     # kind = "mesh": a user's mesh read through meshio (mesh/importer.py, docs/own-sample.md)
     mesh_file: str = ""                                    # path (relative: from the config file's folder)
     mesh_units: Literal["m", "mm", "um"] = "m"             # unit of the file's coordinates
@@ -48,6 +49,10 @@ class Geometry(_Section):
     def _check(self):
         if self.kind == "mesh":          # the file sets the sizes: element_size_far, width, height... are unused
             from detachwave.mesh.importer import ROLES
+            if self.subdivide != 1:
+                raise ValueError(f"geometry.subdivide = {self.subdivide} refines the built-in bodies only; for "
+                                 "geometry.kind = 'mesh' refine the file itself (in gmsh: Mesh > Refine by "
+                                 "splitting, or `gmsh -refine`) and leave subdivide at 1")
             if not self.mesh_file:
                 raise ValueError("geometry.kind = 'mesh' needs geometry.mesh_file, the path of a mesh file "
                                  "(gmsh .msh, Abaqus .inp, VTK .vtu or any format meshio reads)")
@@ -59,16 +64,21 @@ class Geometry(_Section):
         if self.element_size_far < self.element_size_contact:
             raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
                              f"element_size_contact ({self.element_size_contact})")
+        base = self.element_size_contact * self.subdivide           # the size the mesher builds before splitting
+        split = (f" x subdivide {self.subdivide} = {base:g} m, the size of the mesh that is split,"
+                 if self.subdivide > 1 else "")
         if self.full_body:
             # the full half-disk / hemisphere: width and height are ignored (they size the caps and the block)
-            if self.element_size_contact > self.radius / 8:
-                raise ValueError(f"element_size_contact = {self.element_size_contact} m is larger than radius/8 "
-                                 f"= {self.radius / 8} m for geometry.kind = {self.kind!r}; use a smaller element size")
+            if base > self.radius / 8:
+                raise ValueError(f"element_size_contact = {self.element_size_contact} m{split} is larger than radius/8 "
+                                 f"= {self.radius / 8} m for geometry.kind = {self.kind!r}; use a smaller element size"
+                                 + (" or a smaller subdivide" if split else ""))
             return self
         smallest = min(self.width, self.height)
-        if self.element_size_contact > smallest / 2:
-            raise ValueError(f"element_size_contact = {self.element_size_contact} m is larger than half the "
-                             f"body (width {self.width} m, height {self.height} m); use a smaller element size")
+        if base > smallest / 2:
+            raise ValueError(f"element_size_contact = {self.element_size_contact} m{split} is larger than half the "
+                             f"body (width {self.width} m, height {self.height} m); use a smaller element size"
+                             + (" or a smaller subdivide" if split else ""))
         if self.kind in ("half_disk_cap", "hemisphere_cap"):
             if self.height >= self.radius:
                 raise ValueError(f"height = {self.height} m must be below radius = {self.radius} m "

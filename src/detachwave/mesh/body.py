@@ -18,6 +18,7 @@ import numpy as np
 from detachwave.errors import UserInputError
 from detachwave.mesh import generate, generate3d
 from detachwave.mesh.mesh import HEX_FACES, Mesh
+from detachwave.mesh.subdivide import onto_cylinder, onto_sphere, subdivide
 
 
 @dataclass(frozen=True)
@@ -129,10 +130,11 @@ def body_from_mesh(mesh: Mesh, kind: str, contact: np.ndarray | None = None, anc
 
 
 def _sizes(g):
-    return g.element_size_contact, g.element_size_far
+    """(contact, far) element sizes (m) the mesher builds: the final ones x ``subdivide``."""
+    return g.element_size_contact * g.subdivide, g.element_size_far * g.subdivide
 
 
-# geometry.kind -> the mesh of a Geometry section (lengths in m)
+# geometry.kind -> the mesh of a Geometry section (lengths in m), before geometry.subdivide splits it
 MESHES: dict[str, Callable[..., Mesh]] = {
     "half_disk": lambda g: generate.half_disk(g.radius, *_sizes(g), g.fine_zone_width, g.grading),
     "half_disk_cap": lambda g: generate.half_disk_cap(g.radius, g.width, g.height, *_sizes(g),
@@ -140,14 +142,29 @@ MESHES: dict[str, Callable[..., Mesh]] = {
     "hemisphere": lambda g: generate3d.hemisphere(g.radius, *_sizes(g), g.fine_zone_width, g.grading),
     "hemisphere_cap": lambda g: generate3d.hemisphere_cap(g.radius, g.width, g.height, *_sizes(g),
                                                           g.fine_zone_width, g.grading),
-    "block": lambda g: (generate3d.block3d(g.width, g.depth, g.height, g.element_size_contact) if g.depth > 0
-                        else generate.block(g.width, g.height, g.element_size_contact, origin=(-g.width / 2, 0.0))),
+    "block": lambda g: (generate3d.block3d(g.width, g.depth, g.height, _sizes(g)[0]) if g.depth > 0
+                        else generate.block(g.width, g.height, _sizes(g)[0], origin=(-g.width / 2, 0.0))),
 }
 
-# geometry.kind -> builder of the Body of a Geometry section
-BUILDERS: dict[str, Callable[..., Body]] = {
-    kind: (lambda g, _mesh=mesh: body_from_mesh(_mesh(g), g.kind)) for kind, mesh in MESHES.items()
+# geometry.kind -> the curved surfaces whose new nodes geometry.subdivide puts back on them
+# (named node set -> projection); the flat faces and straight sides need none
+SURFACES: dict[str, Callable[..., dict]] = {
+    "half_disk": lambda g: {"bottom": onto_sphere((0.0, g.radius), g.radius)},
+    "half_disk_cap": lambda g: {"bottom": onto_sphere((0.0, g.radius), g.radius)},
+    "hemisphere": lambda g: {"bottom": onto_sphere((0.0, 0.0, g.radius), g.radius)},
+    "hemisphere_cap": lambda g: {"bottom": onto_sphere((0.0, 0.0, g.radius), g.radius),
+                                 "side": onto_cylinder(g.width / 2)},
+    "block": lambda g: {},
 }
+
+
+def _mesh(g) -> Mesh:
+    """The mesh of a built-in kind, split ``geometry.subdivide`` times per edge."""
+    return subdivide(MESHES[g.kind](g), g.subdivide, SURFACES[g.kind](g))
+
+
+# geometry.kind -> builder of the Body of a Geometry section
+BUILDERS: dict[str, Callable[..., Body]] = {kind: (lambda g: body_from_mesh(_mesh(g), g.kind)) for kind in MESHES}
 
 
 
@@ -171,5 +188,5 @@ def build_body(geometry) -> Body:
 def build_mesh(geometry) -> Mesh:
     """The mesh alone of a Geometry section (cost estimates, tests)."""
     if geometry.kind in MESHES:
-        return MESHES[geometry.kind](geometry)
+        return _mesh(geometry)
     return build_body(geometry).mesh

@@ -277,6 +277,13 @@ def mesh_counts(config: Config) -> tuple[int, int, str]:
         mesh = _imported(config).mesh
         return int(mesh.n_elements), int(mesh.n_nodes), "the imported mesh"
     dim = g.dimension
+    if g.subdivide > 1:                 # the mesher's mesh, split: n^dim children per element
+        n = g.subdivide
+        base = config.model_copy(update={"geometry": g.model_copy(update={
+            "element_size_contact": g.element_size_contact * n, "element_size_far": g.element_size_far * n,
+            "subdivide": 1})})
+        n_el, n_nodes, method = mesh_counts(base)
+        return n_el * n ** dim, n_nodes * n ** dim, f"{method}, split {n} x per edge"
     rules = {"block": lambda: _block_counts(g, dim), "half_disk_cap": lambda: _cap_counts(g),
              "hemisphere_cap": lambda: _hemisphere_counts(g)}
     # 'half_disk' / 'hemisphere' were the caps and become the full bodies: the cap rule only while

@@ -1,9 +1,17 @@
 """A mesh-convergence study: ``detachwave converge CONFIG -o DIR [--levels N] [--ratio r]``.
 
 The case of CONFIG runs at N element sizes at the contact, ``h_k = h_0 / r^k`` (``h_0`` the
-config's ``geometry.element_size_contact``); ``geometry.element_size_far`` is kept unless it
-would fall below ``h_k`` (it is then ``h_k``); the time step follows the mesh (a fixed
-``solver.time_step`` is refused). Every level is analysed over the *common window*, from the
+config's ``geometry.element_size_contact``); the time step follows the mesh (a fixed
+``solver.time_step`` is refused). Two families of meshes (``--refine``):
+
+* ``remesh`` (the default): the mesher builds each level at ``h_k``; ``geometry.element_size_far``
+  is kept unless it would fall below ``h_k`` (it is then ``h_k``). The graded zones keep their
+  number of elements, not their depth, so the element shapes near the contact change from level
+  to level, and the body away from it is not refined.
+* ``split``: level k is level 0's mesh with every element split into ``r^k`` parts per edge
+  (``geometry.subdivide``, :mod:`detachwave.mesh.subdivide`; ``r`` a whole number): a nested
+  family, every element keeps its shape, the whole body is refined by ``r`` per level.
+ Every level is analysed over the *common window*, from the
 start of sliding to the last time every level with a result reached (a level that blew up is a
 result: its frames up to the blow-up are analysed, and it shortens the window of the others), and
 :mod:`detachwave.analysis.convergence` gives the observed order, the Richardson extrapolation and
@@ -47,6 +55,10 @@ from detachwave.sweep.plan import BUILTIN_BASES, Point, SweepSpec, build_plan, p
 
 CONTACT_KEY = "geometry.element_size_contact"
 FAR_KEY = "geometry.element_size_far"
+SPLIT_KEY = "geometry.subdivide"
+# --refine: how the levels' meshes are made (module docstring)
+REFINE = {"remesh": "each level meshed anew at its element size",
+          "split": "nested: each level is the coarsest mesh with every element split"}
 BASE_FILE = "base.toml"
 # the loading times of `demo --quick` (detachwave.run.demo.QUICK); --quick applies them
 QUICK_TIMES = {"loading.indentation_time": 1.0e-3, "loading.hold_time": 0.8e-3,
@@ -84,26 +96,38 @@ class Study:
     ratio: float
     source: str                  # CONFIG as given
     notes: list[str] = field(default_factory=list)
+    refine: str = "remesh"       # a key of REFINE
 
 
 # ---- the plan ---------------------------------------------------------------------------------
 
-def level_sizes(h0: float, far0: float, levels: int, ratio: float) -> list[tuple[float, float]]:
+def _rounded(h: float) -> float:
+    return float(f"{h:.12g}")           # 1e-4 / 2 -> 5e-05 exactly as written, not 4.9999e-05
+
+
+def level_sizes(h0: float, far0: float, levels: int, ratio: float,
+                refine: str = "remesh") -> list[tuple[float, float]]:
     """``(element_size_contact, element_size_far)`` of each level (m), coarsest first:
-    ``h0 / ratio^k`` and ``max(far0, h_k)``."""
+    ``h0 / ratio^k`` and ``max(far0, h_k)`` (``remesh``) or ``far0 / ratio^k`` (``split``)."""
     out = []
     for k in range(levels):
-        h = float(h0) / float(ratio) ** k
-        h = float(f"{h:.12g}")           # 1e-4 / 2 -> 5e-05 exactly as written, not 4.9999e-05
-        out.append((h, max(float(far0), h)))
+        h = _rounded(float(h0) / float(ratio) ** k)
+        far = _rounded(float(far0) / float(ratio) ** k) if refine == "split" else max(float(far0), h)
+        out.append((h, far))
     return out
 
 
-def _check_arguments(levels: int, ratio: float) -> None:
+def _check_arguments(levels: int, ratio: float, refine: str = "remesh") -> None:
     if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
         raise UserInputError(f"--levels {levels!r}: a convergence study needs at least 2 levels "
                              "(3 or more give the observed order of convergence)")
     check_ratio(ratio)
+    if refine not in REFINE:
+        raise UserInputError(f"--refine {refine!r}: allowed: "
+                             + "; ".join(f"{k} ({v})" for k, v in REFINE.items()))
+    if refine == "split" and float(ratio) != int(ratio):
+        raise UserInputError(f"--ratio {ratio!r} with --refine split: splitting makes whole numbers of "
+                             "parts per element edge, so the ratio must be a whole number (2, 3...)")
 
 
 def check_ratio(ratio: float) -> None:
@@ -135,7 +159,7 @@ def _base(config: str) -> tuple[str, dict]:
 
 
 def plan_study(config: str, levels: int = 3, ratio: float = 2.0, overrides: Iterable[str] = (),
-               quick: bool = False, out_dir: str | Path | None = None) -> Study:
+               quick: bool = False, out_dir: str | Path | None = None, refine: str = "remesh") -> Study:
     """Resolve and validate every level of the study (nothing runs, nothing is written).
 
     Parameters
@@ -150,11 +174,13 @@ def plan_study(config: str, levels: int = 3, ratio: float = 2.0, overrides: Iter
         Apply the loading times of ``demo --quick`` (shorter indentation, hold and sliding).
     out_dir : path, optional
         Where the sweep file would live (the base config is read from ``out_dir/base.toml``).
+    refine : str
+        How the levels' meshes are made, a key of :data:`REFINE` (the module docstring).
     """
     from detachwave.config.load import build, default_dict, merge
     from detachwave.sweep.plan import _nested, check_key
 
-    _check_arguments(levels, ratio)
+    _check_arguments(levels, ratio, refine)
     base_name, base_dict = _base(config)
     fixed = {**(QUICK_TIMES if quick else {}), **_flat_overrides(overrides)}
     for name in fixed:
@@ -166,16 +192,23 @@ def plan_study(config: str, levels: int = 3, ratio: float = 2.0, overrides: Iter
                              "the time step, but a convergence study needs the time step to follow "
                              "the mesh; set solver.time_step = 0 (automatic)")
     g = start.geometry
+    if refine == "split" and g.kind == "mesh":
+        raise UserInputError(f"config '{config}': --refine split refines the built-in bodies; for "
+                             "geometry.kind = 'mesh' use --refine remesh with files refined in gmsh, or "
+                             "give each level's file to its own run")
     fixed.pop(CONTACT_KEY, None)        # --set of the contact size: the coarsest level's
-    sizes = level_sizes(g.element_size_contact, g.element_size_far, levels, ratio)
+    sizes = level_sizes(g.element_size_contact, g.element_size_far, levels, ratio, refine)
     axes: dict[str, tuple] = {CONTACT_KEY: tuple(h for h, _ in sizes)}
     if any(far != g.element_size_far for _, far in sizes):
         axes[FAR_KEY] = tuple(far for _, far in sizes)
         fixed.pop(FAR_KEY, None)
+    if refine == "split":
+        axes[SPLIT_KEY] = tuple(g.subdivide * int(ratio) ** k for k in range(levels))
+        fixed.pop(SPLIT_KEY, None)
     source = Path(out_dir or ".") / "sweep.toml"
     spec = SweepSpec(source, base_name, base_dict, "zip", 1, axes, fixed)
     points = build_plan(spec)
-    return Study(spec, points, [h for h, _ in sizes], float(ratio), config, _notes(start))
+    return Study(spec, points, [h for h, _ in sizes], float(ratio), config, _notes(start), refine)
 
 
 def _notes(config) -> list[str]:
@@ -204,7 +237,7 @@ def sweep_text(study: Study) -> str:
         return json.dumps(v) if not isinstance(v, float) else repr(v)
 
     lines = [f"# convergence study: detachwave converge {study.source} --levels "
-             f"{len(study.points)} --ratio {study.ratio:g}",
+             f"{len(study.points)} --ratio {study.ratio:g} --refine {study.refine}",
              f'base = "{spec.base}"', 'mode = "zip"', "replicates = 1"]
     if spec.fixed:
         lines.append("[set]")
@@ -237,7 +270,7 @@ def write_plan(study: Study, out_dir: Path, config: str) -> None:
     summary = spec_summary(study.spec)
     summary["source"] = str(out_dir / "sweep.toml")
     summary["study"] = {"command": "converge", "config": study.source, "ratio": study.ratio,
-                        "element_sizes_contact": study.sizes}
+                        "refine": study.refine, "element_sizes_contact": study.sizes}
     store.write_json_atomic(out_dir / "sweep.json", summary)
     plan_table(study.spec, study.points).to_csv(out_dir / store.PLAN, index=False,
                                                float_format="%.10g")
@@ -651,7 +684,8 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
     checks = criteria(results, tolerances)
     commit = git_commit()
     text = [f"# Convergence study: {study.source}", "",
-            f"{len(results)} levels, refinement ratio {study.ratio:g}; quantities over the common "
+            f"{len(results)} levels, refinement ratio {study.ratio:g} ({study.refine}: "
+            f"{REFINE[study.refine]}); quantities over the common "
             f"window from the start of sliding ({_fmt(t0, '.3f', 1e3)} ms) to "
             f"{_fmt(t_end, '.3f', 1e3)} ms; detachwave {__version__}, commit {commit}.",
             ""]
@@ -677,7 +711,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
     (out_dir / "converge.md").write_text("\n".join(text))
     summary = {
         "detachwave_version": __version__, "git_commit": commit, "command": command,
-        "config": study.source, "ratio": study.ratio, "levels": len(results),
+        "config": study.source, "ratio": study.ratio, "refine": study.refine, "levels": len(results),
         "window": {"start_s": t0, "end_s": t_end},
         "units": {name: unit for name, (unit, _) in QUANTITIES.items()},
         "level_results": [{"level": k, "point": r.point.id,
@@ -799,7 +833,7 @@ def print_dry_run(study: Study) -> None:
     from detachwave.run.estimate import available_memory, estimate, format_bytes, format_seconds
 
     table = Table(title=f"convergence study of '{study.source}': {len(study.points)} levels, "
-                        f"ratio {study.ratio:g}")
+                        f"ratio {study.ratio:g}, {study.refine}")
     head = ["level", "h (mm)", "far (mm)", "elements", "dt (ns)", "steps", "memory", "wall"]
     for col in head:
         table.add_column(col, justify="right")
@@ -828,9 +862,10 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
              overrides: Iterable[str] = (), quick: bool = False, resume: bool = False,
              retry_failed: bool = False, workers: int | None = 1, scheduler: str | None = None,
              progress: bool = True, figure_format: str = "png", command: str = "",
-             tolerances: dict[str, float] | None = None):
+             tolerances: dict[str, float] | None = None, refine: str = "remesh"):
     """Run (or resume) a convergence study into ``out_dir`` and write its tables and figure
-    (``tolerances``: the acceptance criteria, :data:`TOLERANCES` by default).
+    (``tolerances``: the acceptance criteria, :data:`TOLERANCES` by default; ``refine``: how the
+    levels' meshes are made, :data:`REFINE`).
 
     Returns ``(results, convergence, outcome)``: the :class:`LevelResult` of each level
     (coarsest first), the :class:`~detachwave.analysis.convergence.Convergence` of each quantity
@@ -840,7 +875,7 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
     from detachwave.sweep.collect import collect
 
     out_dir = Path(out_dir)
-    study = plan_study(config, levels, ratio, overrides, quick, out_dir)
+    study = plan_study(config, levels, ratio, overrides, quick, out_dir, refine)
     with output_folder(out_dir, resume=resume, command="converge",
                        hint=", or --resume to continue its study"):
         write_plan(study, out_dir, config)
@@ -869,7 +904,8 @@ def register(app) -> None:
             config: str = typer.Argument(..., help="TOML config file, or demo / demo-quick."),
             out: Path = typer.Option(..., "-o", "--out", help="Study folder (created; reused with --resume)."),
             levels: int = typer.Option(3, "--levels", help="Number of element sizes (>= 2; 3 for the observed order)."),
-            ratio: float = typer.Option(2.0, "--ratio", help="Refinement ratio of the element size at the contact (> 1)."),
+            ratio: float = typer.Option(2.0, "--ratio", help="Refinement ratio of the element size at the contact (> 1; a whole number with --refine split)."),
+            refine: str = typer.Option("remesh", "--refine", help="How the levels' meshes are made: remesh (each meshed anew at its size) or split (nested: the coarsest mesh with every element split, the whole body refined)."),
             quick: bool = typer.Option(False, "--quick", help="The shorter loading times of `demo --quick`."),
             set_: Optional[List[str]] = typer.Option(None, "--set", help="Override for every level: section.key=value (repeatable)."),
             resume: bool = typer.Option(False, "--resume", help="Continue a study in its folder (completed levels are kept)."),
@@ -884,15 +920,16 @@ def register(app) -> None:
         figure_format = check_format(figure_format)
         tolerances = parse_tolerances(tolerance or ())
         if dry_run:
-            print_dry_run(plan_study(config, levels, ratio, set_ or (), quick, out))
+            print_dry_run(plan_study(config, levels, ratio, set_ or (), quick, out, refine))
             return
         results, conv, outcome = converge(
             config, out, levels=levels, ratio=ratio, overrides=set_ or (), quick=quick,
             resume=resume, retry_failed=retry_failed,
             workers=None if scheduler else workers, scheduler=scheduler,
-            progress=not no_progress, figure_format=figure_format, tolerances=tolerances,
+            progress=not no_progress, figure_format=figure_format, tolerances=tolerances, refine=refine,
             command=" ".join(["detachwave converge", config, "-o", str(out), "--levels", str(levels),
-                              "--ratio", f"{ratio:g}", *(["--quick"] if quick else []),
+                              "--ratio", f"{ratio:g}", *(["--refine", refine] if refine != "remesh" else []),
+                              *(["--quick"] if quick else []),
                               *(f"--set {item}" for item in set_ or ()),
                               *(f"--tolerance {item}" for item in tolerance or ())]))
         print_tables(results, conv, out, tolerances)
