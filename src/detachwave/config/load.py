@@ -155,3 +155,25 @@ def to_dict(config: Config) -> dict[str, Any]:
 def to_toml(config: Config) -> str:
     """The fully resolved config as TOML text (what a run folder stores as config.toml)."""
     return tomli_w.dumps(to_dict(config))
+
+
+#: (section, key) -> value: keys added after the first release whose value here gives the runs
+#: made before the key existed, bit for bit. While a config holds that value the key is left out of
+#: its identity (:func:`identity_text`), so adding a key does not make every earlier sweep folder,
+#: study and checkpoint "another config". A new key joins this table when, and only when, that
+#: value reproduces the older runs exactly.
+INERT_VALUES: dict[tuple[str, str], Any] = {
+    ("material", "kelvin_voigt_time"): 0.0,      # no viscosity of the material
+    ("geometry", "subdivide"): 1,                # no split
+}
+
+
+def identity_text(config: Config | str) -> str:
+    """The TOML text that identifies a config's results (config hashes of sweep points and
+    checkpoints, the config check of ``run --resume``): the config (or the TOML text of one, such
+    as a run folder's config.toml) without the keys of :data:`INERT_VALUES` at their inert value."""
+    data = tomllib.loads(config) if isinstance(config, str) else to_dict(config)
+    for (section, key), value in INERT_VALUES.items():
+        if key in data.get(section, {}) and data[section][key] == value:
+            data[section] = {k: v for k, v in data[section].items() if k != key}
+    return tomli_w.dumps(data)

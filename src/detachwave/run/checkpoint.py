@@ -5,7 +5,8 @@ The file is data, not code: ``checkpoint.npz`` (NumPy arrays and strings only, r
 ``allow_pickle=False``), with
 
 * ``schema_version`` (:data:`SCHEMA_VERSION`; the layout below),
-* ``config_hash``: SHA-256 of the resolved config (``to_toml``) the run started with,
+* ``config_hash``: SHA-256 of the resolved config the run started with (its
+  :func:`~detachwave.config.load.identity_text`: the TOML without keys at an inert value),
 * ``numerics_hash``: the hash of the kernel sources and the numba version that also names the
   numba cache folder (:func:`detachwave.kernels.source_hash`): a resumed run continues bit-identical
   only with the same compiled numerics,
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from detachwave.config.load import to_toml
+from detachwave.config.load import identity_text
 from detachwave.errors import UserInputError
 
 NAME = "checkpoint.npz"
@@ -46,7 +47,7 @@ SCHEMA_VERSION = 1
 
 
 def config_hash(config) -> str:
-    return hashlib.sha256(to_toml(config).encode()).hexdigest()
+    return hashlib.sha256(identity_text(config).encode()).hexdigest()
 
 
 def numerics_hash() -> str:
@@ -221,7 +222,7 @@ def check_state(path: Path, state: dict, integrator) -> None:
 
 def check_config(out_dir: Path, config) -> None:
     stored = (Path(out_dir) / "config.toml").read_text()
-    if stored != to_toml(config):
+    if identity_text(stored) != identity_text(config):
         raise UserInputError(f"--resume: the config differs from the one the run in '{out_dir}' started with "
                              "(config.toml there); resume with the same config and overrides")
 

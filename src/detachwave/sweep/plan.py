@@ -14,7 +14,8 @@ A sweep file::
 Every axis key and every combination is validated (through the frozen config) before anything
 runs. A point's id is ``<slug>-<hash>``: the hash is a digest of its axis values and replicate only,
 so it is stable when the base or the other axes change; the resolved config is checked separately
-(:attr:`Point.config_hash`).
+(:attr:`Point.config_hash`, of :func:`~detachwave.config.load.identity_text`: keys added later
+and left at the value that reproduces the older runs do not change it).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from typing import Any
 
 import pandas as pd
 
-from detachwave.config.load import build, default_dict, merge, read_toml, to_dict, to_toml
+from detachwave.config.load import build, default_dict, identity_text, merge, read_toml, to_dict, to_toml
 from detachwave.config.schema import Config
 from detachwave.errors import UserInputError
 
@@ -71,7 +72,7 @@ class Point:
 
     @property
     def config_hash(self) -> str:
-        return hashlib.sha256(self.config_toml.encode()).hexdigest()[:16]
+        return hashlib.sha256(identity_text(self.config).encode()).hexdigest()[:16]
 
 
 def _nested(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
