@@ -156,6 +156,34 @@ def test_geometry_subdivide_splits_the_mesh_built_at_the_larger_sizes():
     assert mesh_counts(config)[0] == body.mesh.n_elements
 
 
+@pytest.mark.parametrize("kind, h, far", [("half_disk_cap", 2e-4, 1e-3), ("hemisphere_cap", 8e-4, 2e-3)])
+def test_split_bodies_have_the_parts_a_run_needs(kind, h, far):
+    """The body of a split cap (2D and 3D): contact faces n^(dim-1) times the parent's, the
+    kymograph and scratch lines and the anchor refined along them, the 3D cap's new side nodes
+    on its cylinder, and the shortest element length (the stable step's) about halved (exactly
+    for parallelograms; measured 0.498 and 0.471)."""
+    from detachwave.material import material_from_config
+    from detachwave.model import build_model
+
+    bodies, lengths = [], []
+    for n in (1, 2):
+        c = detachwave.load_config(overrides=[f"geometry.kind={kind}", f"geometry.element_size_contact={h / n}",
+                                              f"geometry.element_size_far={far / n}", f"geometry.subdivide={n}"])
+        bodies.append(build_body(c.geometry))
+        lengths.append(float(build_model(bodies[-1].mesh, material_from_config(c.material)).length.min()))
+    coarse, fine = bodies
+    dim = fine.dim
+    assert fine.contact_faces.shape[0] == 2 ** (dim - 1) * coarse.contact_faces.shape[0]
+    assert fine.line.size == 2 * coarse.line.size - 1
+    if dim == 3:
+        assert fine.scratch_line.size == 2 * coarse.scratch_line.size - 1
+        side = fine.mesh.boundaries["side"]
+        assert np.abs(np.hypot(*fine.mesh.nodes[side, :2].T) - c.geometry.width / 2).max() < 1e-12
+    assert np.all(np.diff(fine.mesh.nodes[fine.line, 0]) > 0)
+    assert np.isin(coarse.anchor, fine.anchor).all() and fine.anchor.size > coarse.anchor.size
+    assert 0.45 < lengths[1] / lengths[0] <= 0.5 + 1e-9
+
+
 @pytest.mark.parametrize("overrides, match", [
     (["geometry.subdivide=0"], "subdivide"),
     (["geometry.subdivide=2", "geometry.element_size_contact=2e-3", "geometry.element_size_far=2e-3"],
