@@ -11,7 +11,8 @@ config's ``geometry.element_size_contact``); the time step follows the mesh (a f
 * ``split``: level k is level 0's mesh with every element split into ``r^k`` parts per edge
   (``geometry.subdivide``, :mod:`detachwave.mesh.subdivide`; ``r`` a whole number): a nested
   family, every element keeps its shape, the whole body is refined by ``r`` per level.
- Every level is analysed over the *common window*, from the
+
+Every level is analysed over the *common window*, from the
 start of sliding to the last time every level with a result reached (a level that blew up is a
 result: its frames up to the blow-up are analysed, and it shortens the window of the others), and
 :mod:`detachwave.analysis.convergence` gives the observed order, the Richardson extrapolation and
@@ -450,7 +451,8 @@ def level_table(study: Study, results: list[LevelResult]) -> pd.DataFrame:
         m = r.metrics
         rows.append({
             "level": k, "point": r.point.id, "element_size_contact_m": g.element_size_contact,
-            "element_size_far_m": g.element_size_far, "n_elements": m.get("n_elements", math.nan),
+            "element_size_far_m": g.element_size_far, "subdivide": g.subdivide,
+            "n_elements": m.get("n_elements", math.nan),
             "time_step_s": m.get("time_step", math.nan), "n_steps": m.get("n_steps", math.nan),
             "wall_time_s": m.get("wall_time", math.nan), "status": r.state["status"],
             "end_time_s": r.state["end_time"], "error": r.state.get("error") or "",
@@ -717,6 +719,7 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
         "level_results": [{"level": k, "point": r.point.id,
                            "element_size_contact": r.point.config.geometry.element_size_contact,
                            "element_size_far": r.point.config.geometry.element_size_far,
+                           "subdivide": r.point.config.geometry.subdivide,
                            **r.state, **r.metrics} for k, r in enumerate(results)],
         "convergence": {name: c.as_dict() for name, c in conv.items()},
         "front_frequency_two_finest": freq, "criteria": checks, "notes": notes,
