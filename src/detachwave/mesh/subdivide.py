@@ -119,10 +119,9 @@ def subdivide(mesh: Mesh, n: int, project: Mapping[str, Projection] | None = Non
     e_first, g_first = np.divmod(first, m)
     X = np.einsum("kc,kcd->kd", W[g_first].astype(np.float64) / n ** dim, mesh.nodes[el[e_first]])
     # the parent's vertices keep their ids (and coordinates); new points follow in key order
-    is_vertex = W[g_first].max(axis=1) == n ** dim
-    vertex_of = np.where(is_vertex, unique[:, 0], -1)
+    is_vertex = W[g_first].max(axis=1) == n ** dim                # a vertex's key: (its node, n^dim)
     new_id = np.empty(unique.shape[0], np.int64)
-    new_id[is_vertex] = vertex_of[is_vertex]
+    new_id[is_vertex] = unique[is_vertex, 0]
     n_new = int(np.count_nonzero(~is_vertex))
     new_id[~is_vertex] = n_old + np.arange(n_new)
     nodes = np.empty((n_old + n_new, dim))
