@@ -40,6 +40,14 @@ class Geometry(_Section):
             return file_dimension(self.mesh_file)
         return 3 if self.kind in ("hemisphere", "hemisphere_cap") or (self.kind == "block" and self.depth > 0) else 2
 
+    def unsplit(self) -> "Geometry":
+        """The geometry the mesher builds before ``subdivide`` splits it: both element sizes
+        times ``subdivide``, and ``subdivide = 1`` (itself when it is not split)."""
+        if self.subdivide == 1:
+            return self
+        return self.model_copy(update={"element_size_contact": self.element_size_contact * self.subdivide,
+                                       "element_size_far": self.element_size_far * self.subdivide, "subdivide": 1})
+
     @property
     def full_body(self) -> bool:
         """True for the paper's full bodies (half_disk, hemisphere), which ignore width and height."""
@@ -64,7 +72,7 @@ class Geometry(_Section):
         if self.element_size_far < self.element_size_contact:
             raise ValueError(f"element_size_far ({self.element_size_far}) must be >= "
                              f"element_size_contact ({self.element_size_contact})")
-        base = self.element_size_contact * self.subdivide           # the size the mesher builds before splitting
+        base = self.unsplit().element_size_contact                  # the size the mesher builds before splitting
         split = (f" x subdivide {self.subdivide} = {base:g} m, the size of the mesh that is split,"
                  if self.subdivide > 1 else "")
         if self.full_body:

@@ -130,11 +130,10 @@ def body_from_mesh(mesh: Mesh, kind: str, contact: np.ndarray | None = None, anc
 
 
 def _sizes(g):
-    """(contact, far) element sizes (m) the mesher builds: the final ones x ``subdivide``."""
-    return g.element_size_contact * g.subdivide, g.element_size_far * g.subdivide
+    return g.element_size_contact, g.element_size_far
 
 
-# geometry.kind -> the mesh of a Geometry section (lengths in m), before geometry.subdivide splits it
+# geometry.kind -> the mesh of an unsplit Geometry section (lengths in m; geometry.subdivide splits it)
 MESHES: dict[str, Callable[..., Mesh]] = {
     "half_disk": lambda g: generate.half_disk(g.radius, *_sizes(g), g.fine_zone_width, g.grading),
     "half_disk_cap": lambda g: generate.half_disk_cap(g.radius, g.width, g.height, *_sizes(g),
@@ -142,8 +141,8 @@ MESHES: dict[str, Callable[..., Mesh]] = {
     "hemisphere": lambda g: generate3d.hemisphere(g.radius, *_sizes(g), g.fine_zone_width, g.grading),
     "hemisphere_cap": lambda g: generate3d.hemisphere_cap(g.radius, g.width, g.height, *_sizes(g),
                                                           g.fine_zone_width, g.grading),
-    "block": lambda g: (generate3d.block3d(g.width, g.depth, g.height, _sizes(g)[0]) if g.depth > 0
-                        else generate.block(g.width, g.height, _sizes(g)[0], origin=(-g.width / 2, 0.0))),
+    "block": lambda g: (generate3d.block3d(g.width, g.depth, g.height, g.element_size_contact) if g.depth > 0
+                        else generate.block(g.width, g.height, g.element_size_contact, origin=(-g.width / 2, 0.0))),
 }
 
 # geometry.kind -> the curved surfaces whose new nodes geometry.subdivide puts back on them
@@ -160,7 +159,7 @@ SURFACES: dict[str, Callable[..., dict]] = {
 
 def _mesh(g) -> Mesh:
     """The mesh of a built-in kind, split ``geometry.subdivide`` times per edge."""
-    return subdivide(MESHES[g.kind](g), g.subdivide, SURFACES[g.kind](g))
+    return subdivide(MESHES[g.kind](g.unsplit()), g.subdivide, SURFACES[g.kind](g))
 
 
 # geometry.kind -> builder of the Body of a Geometry section

@@ -279,10 +279,7 @@ def mesh_counts(config: Config) -> tuple[int, int, str]:
     dim = g.dimension
     if g.subdivide > 1:                 # the mesher's mesh, split: n^dim children per element
         n = g.subdivide
-        base = config.model_copy(update={"geometry": g.model_copy(update={
-            "element_size_contact": g.element_size_contact * n, "element_size_far": g.element_size_far * n,
-            "subdivide": 1})})
-        n_el, n_nodes, method = mesh_counts(base)
+        n_el, n_nodes, method = mesh_counts(config.model_copy(update={"geometry": g.unsplit()}))
         return n_el * n ** dim, n_nodes * n ** dim, f"{method}, split {n} x per edge"
     rules = {"block": lambda: _block_counts(g, dim), "half_disk_cap": lambda: _cap_counts(g),
              "hemisphere_cap": lambda: _hemisphere_counts(g)}
