@@ -59,3 +59,26 @@ def test_resume_accepts_a_run_folder_written_before_the_keys_and_refuses_another
     check_config(tmp_path, config)                                  # the same config: accepted
     with pytest.raises(UserInputError, match="config differs"):
         check_config(tmp_path, detachwave.load_config(overrides=["material.kelvin_voigt_time=1e-7"]))
+
+
+def test_records_of_the_whole_toml_hash_are_still_this_config(tmp_path):
+    """Versions between the first inert key and the identity recorded the hash of the whole TOML
+    (inert keys included): a done point or a checkpoint with that hash is this config; any other
+    hash is not."""
+    from detachwave.run.checkpoint import config_hashes
+    from detachwave.sweep import store
+    from detachwave.sweep.dask_runner import _check_stale
+
+    plan = plan_study("demo", 2, 2.0, ["geometry.element_size_contact=4e-4"])
+    whole = [hashlib.sha256(to_toml(p.config).encode()).hexdigest()[:16] for p in plan.points]
+    assert all(w != p.config_hash and w in p.config_hashes for w, p in zip(whole, plan.points))
+    for p, w in zip(plan.points, whole):
+        folder = store.point_dir(tmp_path, p.id)
+        folder.mkdir(parents=True)
+        store.write_json_atomic(folder / store.DONE, {"config_hash": w})
+    _check_stale(plan.points, tmp_path)                                 # accepted
+    store.write_json_atomic(store.point_dir(tmp_path, plan.points[0].id) / store.DONE, {"config_hash": "0" * 16})
+    with pytest.raises(UserInputError, match="another config"):
+        _check_stale(plan.points, tmp_path)
+    config = default_config()
+    assert config_hashes(config)[1] == hashlib.sha256(to_toml(config).encode()).hexdigest()

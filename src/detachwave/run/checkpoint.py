@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from detachwave.config.load import identity_text
+from detachwave.config.load import identity_text, to_toml
 from detachwave.errors import UserInputError
 
 NAME = "checkpoint.npz"
@@ -48,6 +48,12 @@ SCHEMA_VERSION = 1
 
 def config_hash(config) -> str:
     return hashlib.sha256(identity_text(config).encode()).hexdigest()
+
+
+def config_hashes(config) -> tuple[str, str]:
+    """:func:`config_hash`, and the hash of the whole TOML that checkpoints of versions before the
+    identity hold (they resume as this config)."""
+    return config_hash(config), hashlib.sha256(to_toml(config).encode()).hexdigest()
 
 
 def numerics_hash() -> str:
@@ -148,7 +154,7 @@ def load(out_dir: Path, config=None) -> dict | None:
     version = int(state["schema_version"]) if "schema_version" in state else None
     if version != SCHEMA_VERSION:
         raise _refuse(path, f"has schema version {version}, this detachwave reads version {SCHEMA_VERSION}")
-    if config is not None and str(state["config_hash"]) != config_hash(config):
+    if config is not None and str(state["config_hash"]) not in config_hashes(config):
         raise _refuse(path, "was written for another config than this one (its config hash differs); resume "
                             "with the same config and overrides")
     if str(state["numerics_hash"]) != numerics_hash():

@@ -258,7 +258,7 @@ def write_plan(study: Study, out_dir: Path, config: str) -> None:
     _check_stale(study.points, out_dir)
     stale = [p.id for p in study.points       # a kept blow-up must be of this config too
              if _blew_up(record := store.read_json(store.point_dir(out_dir, p.id) / store.FAILED))
-             and record.get("config_hash") != p.config_hash]
+             and record.get("config_hash") not in p.config_hashes]
     if stale:
         raise UserInputError(f"'{out_dir}': the level(s) {', '.join(stale)} blew up with another "
                              "config; write this study to a new -o DIR, or delete those level "

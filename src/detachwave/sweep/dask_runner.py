@@ -116,7 +116,7 @@ def _check_stale(points: list[Point], out_dir: Path) -> None:
     stale = []
     for p in points:
         record = store.read_json(store.point_dir(out_dir, p.id) / store.DONE)
-        if record and record.get("config_hash") != p.config_hash:
+        if record and record.get("config_hash") not in p.config_hashes:
             stale.append(p.id)
     if stale:
         raise UserInputError(f"'{out_dir}': {len(stale)} completed point(s) ({', '.join(stale[:3])}"

@@ -74,6 +74,12 @@ class Point:
     def config_hash(self) -> str:
         return hashlib.sha256(identity_text(self.config).encode()).hexdigest()[:16]
 
+    @property
+    def config_hashes(self) -> tuple[str, str]:
+        """The hashes a record of this config may hold: :attr:`config_hash`, and the hash of the
+        whole TOML that versions before the identity wrote (so their folders stay this config)."""
+        return self.config_hash, hashlib.sha256(self.config_toml.encode()).hexdigest()[:16]
+
 
 def _nested(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
