@@ -3,6 +3,7 @@ a frozen :class:`~detachwave.config.schema.Config`. Every error names the key an
 from __future__ import annotations
 
 import copy
+import hashlib
 import sys
 from importlib import resources
 from pathlib import Path
@@ -177,3 +178,11 @@ def identity_text(config: Config | str) -> str:
         if key in data.get(section, {}) and data[section][key] == value:
             data[section] = {k: v for k, v in data[section].items() if k != key}
     return tomli_w.dumps(data)
+
+
+def config_digests(config: Config) -> tuple[str, str]:
+    """SHA-256 hex digests of a config: of its :func:`identity_text` (what sweep points and
+    checkpoints record), and of its whole TOML (what versions before the identity recorded, so
+    their folders and checkpoints are still this config)."""
+    return (hashlib.sha256(identity_text(config).encode()).hexdigest(),
+            hashlib.sha256(to_toml(config).encode()).hexdigest())

@@ -29,7 +29,6 @@ The copy costs the size of result.nc on disk while the run goes, and is removed 
 """
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import zipfile
@@ -37,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from detachwave.config.load import identity_text, to_toml
+from detachwave.config.load import config_digests, identity_text
 from detachwave.errors import UserInputError
 
 NAME = "checkpoint.npz"
@@ -47,13 +46,13 @@ SCHEMA_VERSION = 1
 
 
 def config_hash(config) -> str:
-    return hashlib.sha256(identity_text(config).encode()).hexdigest()
+    return config_digests(config)[0]
 
 
 def config_hashes(config) -> tuple[str, str]:
     """:func:`config_hash`, and the hash of the whole TOML that checkpoints of versions before the
     identity hold (they resume as this config)."""
-    return config_hash(config), hashlib.sha256(to_toml(config).encode()).hexdigest()
+    return config_digests(config)
 
 
 def numerics_hash() -> str:

@@ -29,7 +29,7 @@ from typing import Any
 
 import pandas as pd
 
-from detachwave.config.load import build, default_dict, identity_text, merge, read_toml, to_dict, to_toml
+from detachwave.config.load import build, config_digests, default_dict, merge, read_toml, to_dict, to_toml
 from detachwave.config.schema import Config
 from detachwave.errors import UserInputError
 
@@ -72,13 +72,14 @@ class Point:
 
     @property
     def config_hash(self) -> str:
-        return hashlib.sha256(identity_text(self.config).encode()).hexdigest()[:16]
+        return self.config_hashes[0]
 
     @property
     def config_hashes(self) -> tuple[str, str]:
         """The hashes a record of this config may hold: :attr:`config_hash`, and the hash of the
         whole TOML that versions before the identity wrote (so their folders stay this config)."""
-        return self.config_hash, hashlib.sha256(self.config_toml.encode()).hexdigest()[:16]
+        identity, whole = config_digests(self.config)
+        return identity[:16], whole[:16]
 
 
 def _nested(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
