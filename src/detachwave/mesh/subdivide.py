@@ -141,6 +141,7 @@ def subdivide(mesh: Mesh, n: int, project: Mapping[str, Projection] | None = Non
         if project and name in project and added.size:
             nodes[added] = project[name](nodes[added])
         sets[name] = np.concatenate([members, added])
+    # sorted once every projection has moved its nodes (a 3D cap's rim nodes are in two sets)
     sets = {name: _ordered(ids_, mesh.boundaries[name], nodes, mesh.nodes) for name, ids_ in sets.items()}
     return Mesh(nodes, elements, sets)
 
