@@ -234,3 +234,60 @@ def test_bad_tolerance_is_refused(item, tmp_path):
     with pytest.raises(UserInputError, match="--tolerance"):
         parse_tolerances([item])
     assert main(["converge", "demo", "-o", str(tmp_path / "s"), "--dry-run", "--tolerance", item]) == 2
+
+
+def test_noise_seed_zero_reproduces_the_level_and_seeds_move_only_free_nodes(study, tmp_path):
+    """detachwave.sweep.noise on the tiny study: the unperturbed rerun through the importer gives
+    the level's numbers exactly (the solver is deterministic); a seed moves every node on none
+    of the mesh's named sets by at most the amplitude, and no node of a set."""
+    from detachwave.config.load import load_config
+    from detachwave.mesh.body import build_mesh
+    from detachwave.sweep import noise
+
+    point, record = noise.level_point(study, 0)
+    row = noise.run_seed(study, 0, 0, tmp_path)
+    assert noise.compare_to_level(study, row) == []
+    assert row["ft_fn_mean"] == record["ft_fn_mean"]
+    mesh = build_mesh(load_config(study / "points" / point / "config.toml").geometry)
+    moved, a = noise.perturbed_mesh(mesh, seed=3)
+    extent = float(np.max(mesh.nodes.max(axis=0) - mesh.nodes.min(axis=0)))
+    assert a == pytest.approx(1e-9 * extent)
+    d = np.abs(moved.points[:, :2] - mesh.nodes)
+    on_set = np.zeros(mesh.n_nodes, bool)
+    for ids in mesh.boundaries.values():
+        on_set[ids] = True
+    assert on_set.any() and (~on_set).any()
+    assert np.all(d[on_set] == 0.0)
+    assert np.all(d[~on_set] <= a) and np.all(d[~on_set].max(axis=0) > 0.5 * a)
+    same, _ = noise.perturbed_mesh(mesh, seed=0)
+    assert np.array_equal(same.points[:, :2], mesh.nodes)
+    # a changed quantity is reported
+    assert noise.compare_to_level(study, {**row, "ft_fn_mean": row["ft_fn_mean"] * (1 + 1e-12)}) == ["ft_fn_mean"]
+    with pytest.raises(UserInputError, match="--level 5"):
+        noise.level_point(study, 5)
+
+
+def test_noise_table_against_hand_computed_bands(tmp_path):
+    """The band of a level (its own value and its seeds'), its spread and the change to the next
+    finer level, from a converge.json and rows.jsonl written by hand."""
+    from detachwave.sweep import noise
+    from detachwave.sweep.converge import QUANTITIES
+
+    def level(**values):
+        return {"status": "completed", "point": "p", **{n: None for n in QUANTITIES}, **values}
+
+    (tmp_path / "converge.json").write_text(json.dumps({"window": {"end_s": 1.0}, "level_results": [
+        level(forward_speed_median=20.0, slip_fraction_in_contact=0.10),
+        level(forward_speed_median=21.0, slip_fraction_in_contact=0.13)]}))
+    for seed, v, s in ((1, 19.6, 0.12), (2, 20.4, float("nan")), (0, 20.0, 0.10)):
+        noise.append_row(tmp_path, {"level": 0, "seed": seed, "forward_speed_median": v,
+                                    "slip_fraction_in_contact": s})
+    t = noise.noise_table(tmp_path, tmp_path).set_index("quantity")
+    f = t.loc["forward_speed_median"]
+    assert (f["min"], f["max"], f["runs"]) == (19.6, 20.4, 3)          # seed 0 is the level itself
+    assert f["spread"] == pytest.approx(0.8 / 20.0)
+    assert f["change_to_finer"] == pytest.approx(1.0 / 21.0)
+    s = t.loc["slip_fraction_in_contact"]
+    assert (s["min"], s["max"], s["runs"]) == (0.10, 0.12, 2)          # the NaN seed is left out
+    assert s["spread"] == pytest.approx(0.02) and s["change_to_finer"] == pytest.approx(0.03)
+    assert t.loc["onset_time", "runs"] == 0
