@@ -54,6 +54,22 @@ def test_stick_slip_of_the_tracked_point(paper_cycles, contact_rate):
         assert result.fraction_in_contact == pytest.approx(0.0, abs=1e-9)
 
 
+def test_stick_slip_keeps_to_the_window(paper_cycles):
+    """analyze(..., t_max=T) counts the tracked point's slip up to T only (the window a
+    convergence study compares its levels over), as the hand count of the same frames does."""
+    ds = add_tracked_point(paper_cycles[0], contact_slip_rate=0.1)
+    time = ds["time"].values
+    t0 = float(ds.attrs.get("sliding_start_time", time[0]))
+    t_max = float(time[len(time) // 2])
+    keep = (time >= t0) & (time <= t_max)
+    by_hand = slip_fraction(ds["tracked_ux"].values[keep], ds["substrate_displacement"].values[keep],
+                            np.rint(ds["tracked_status"].values[keep]).astype(int))
+    windowed = analyze(ds, t_max=t_max).stick_slip
+    assert windowed.slip_total == pytest.approx(by_hand.slip_total, rel=1e-12)
+    assert windowed.fraction_in_contact == pytest.approx(by_hand.fraction_in_contact, rel=1e-12)
+    assert windowed.slip_total < 0.9 * analyze(ds).stick_slip.slip_total
+
+
 def test_normal_force_bias(paper_cycles):
     bias = analyze(add_normal_force_snapshots(paper_cycles[0], bias=0.4, spike_x=None)
                    ).normal_force_bias

@@ -117,7 +117,8 @@ def analyze(ds: xr.Dataset, **options) -> Analysis:
     frequency = analyze_frequency(signal, table, window.get("scratch_x", 0.0))
     bounds = (float(kymo.time[0]), float(kymo.time[-1])) if kymo.time.size else (np.nan, np.nan)
     return Analysis(fronts=table, trajectories=pieces, frequency=frequency,
-                    events=_events(ds, table, velocity, t_min), stick_slip=analyze_stick_slip(ds, t_min),
+                    events=_events(ds, table, velocity, t_min),
+                    stick_slip=analyze_stick_slip(ds, t_min, window.get("t_max")),
                     normal_force_bias=analyze_normal_force(ds), speeds=speeds,
                     sliding_velocity=velocity, window=bounds, options=front_options,
                     notes=tuple(_notes(ds, speeds, velocity, kymo)))

@@ -52,13 +52,16 @@ def slip_fraction(ux: np.ndarray, substrate: np.ndarray, status: np.ndarray) -> 
     return StickSlip(total, inside, inside / total if total > 0 else np.nan, counts)
 
 
-def analyze_stick_slip(ds: xr.Dataset, t_min: float | None = None) -> StickSlip | None:
-    """:func:`slip_fraction` of the tracked point for ``t >= t_min``; None if data are absent."""
+def analyze_stick_slip(ds: xr.Dataset, t_min: float | None = None,
+                       t_max: float | None = None) -> StickSlip | None:
+    """:func:`slip_fraction` of the tracked point for ``t_min <= t <= t_max`` (s); None if data
+    are absent."""
     if any(name not in ds.data_vars for name in NEEDED):
         return None
     time = np.asarray(ds["time"].values, float)
     arrays = [np.asarray(ds[name].values, float) for name in NEEDED]
-    keep = (time >= (-np.inf if t_min is None else t_min)) & np.all(np.isfinite(arrays), axis=0)
+    keep = ((time >= (-np.inf if t_min is None else t_min)) & (time <= (np.inf if t_max is None else t_max))
+            & np.all(np.isfinite(arrays), axis=0))
     if np.count_nonzero(keep) < 2:
         return None
     ux, status, substrate = (a[keep] for a in arrays)
