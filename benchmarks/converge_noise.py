@@ -5,8 +5,8 @@
 
 Reruns level K of the finished ``detachwave converge`` folder STUDY on its own mesh with the nodes
 on none of its named sets moved by at most 1e-9 of the body's extent (``--amplitude`` in m to
-change it), one run folder per seed under DIR, and appends each run's quantities (those of
-converge.csv) to DIR/rows.jsonl; ``--seeds 0 --check`` (or ``--check`` with seeds) first reruns
+change it), one run folder per level and seed under DIR (``level<K>-seed<S>``), and appends each
+run's quantities (those of converge.csv) to DIR/rows.jsonl; ``--seeds 0 --check`` (or ``--check`` with seeds) first reruns
 the unperturbed mesh, which must reproduce the level's numbers exactly. Two processes may share
 DIR with different levels or seeds. The summary prints, per level and quantity, the level's value,
 the band of the level and its seeds, and the change to the study's next finer level.
@@ -19,6 +19,9 @@ import sys
 from pathlib import Path
 
 from detachwave.sweep import noise
+
+# `detachwave converge ... --resume --noise-seeds N` does the same for the two finest levels and
+# puts the bands in converge.md; this script runs any level, and seed 0 (--check).
 
 
 def _fmt(x: float) -> str:
@@ -54,7 +57,7 @@ def main(argv=None) -> int:
     if not a.summary:
         seeds = ([0] if a.check else []) + list(range(a.first_seed, a.first_seed + a.seeds))
         for seed in seeds:
-            row = noise.run_seed(a.study, a.level, seed, a.out)
+            row = noise.run_seed(a.study, a.level, seed, a.out, amplitude=a.amplitude)
             noise.append_row(a.out, row)
             line = (f"level {a.level} seed {seed}: onset {_fmt(row['onset_time'])} s, forward median "
                     f"{_fmt(row['forward_speed_median'])} m/s, Ft/Fn {_fmt(row['ft_fn_mean'])}, "

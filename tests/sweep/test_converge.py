@@ -291,3 +291,31 @@ def test_noise_table_against_hand_computed_bands(tmp_path):
     assert (s["min"], s["max"], s["runs"]) == (0.10, 0.12, 2)          # the NaN seed is left out
     assert s["spread"] == pytest.approx(0.02) and s["change_to_finer"] == pytest.approx(0.03)
     assert t.loc["onset_time", "runs"] == 0
+
+
+def test_noise_seeds_put_round_off_bands_beside_the_criteria(study, tmp_path):
+    """converge --resume --noise-seeds 1 on a copy of the tiny study: one perturbed rerun of each
+    of the two levels, their bands (the level's value and the seed's) in converge.md and
+    converge.json, the verdicts unchanged; a second call reuses the rows; a bad count exits 2."""
+    import shutil
+
+    from detachwave.sweep import noise
+
+    copy = tmp_path / "study"
+    shutil.copytree(study, copy)
+    before = json.loads((copy / "converge.json").read_text())
+    converge("demo", copy, levels=2, overrides=TINY, resume=True, progress=False, noise_seeds=1)
+    after = json.loads((copy / "converge.json").read_text())
+    assert [c["met"] for c in after["criteria"]] == [c["met"] for c in before["criteria"]]
+    rows = noise.read_rows(copy / "noise")
+    assert sorted(zip(rows["level"], rows["seed"])) == [(0, 1), (1, 1)]
+    for level in after["noise"]:
+        row = rows[rows["level"] == level["level"]].iloc[0]
+        band = level["bands"]["ft_fn_mean"]
+        values = [after["level_results"][level["level"]]["ft_fn_mean"], row["ft_fn_mean"]]
+        assert (band["min"], band["max"], band["runs"]) == (min(values), max(values), 2)
+        assert band["spread"] == pytest.approx((max(values) - min(values)) / values[0])
+    assert "Round-off bands of the two finest levels" in (copy / "converge.md").read_text()
+    converge("demo", copy, levels=2, overrides=TINY, resume=True, progress=False, noise_seeds=1)
+    assert len(noise.read_rows(copy / "noise")) == 2                      # nothing rerun
+    assert main(["converge", "demo", "-o", str(tmp_path / "s"), "--dry-run", "--noise-seeds", "-1"]) == 2

@@ -672,8 +672,10 @@ def _jsonable(value):
 
 
 def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir: Path,
-                 command: str = "", tolerances: dict[str, float] | None = None) -> dict[str, Convergence]:
-    """converge.csv, converge_order.csv, converge.md and converge.json."""
+                 command: str = "", tolerances: dict[str, float] | None = None,
+                 noise: list[dict] | None = None) -> dict[str, Convergence]:
+    """converge.csv, converge_order.csv, converge.md and converge.json (with the round-off bands
+    of :func:`noise_bands` when given)."""
     from detachwave._version import __version__
 
     conv = convergence_of(results)
@@ -706,6 +708,13 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
         n_met = sum(r["met"] for r in checks)
         text += [f"Acceptance between the two finest levels: {n_met} of {len(checks)} criteria met.", "",
                  _markdown(*criteria_rows(checks)), ""]
+    if noise:
+        text += [f"Round-off bands of the {'two finest levels' if len(noise) > 1 else 'finest level'}: "
+                 "each rerun on its own mesh with every node on none of its named sets moved by at "
+                 "most 1e-9 of the body's extent (one run per seed, in noise/); a band holds the "
+                 "level's value and its seeds'. A change between the levels that lies inside the "
+                 "bands is not told apart from round-off by this many runs. The criteria above do "
+                 "not use the bands.", "", _markdown(*noise_rows(noise)), ""]
     notes = list(study.notes) + [f"level {r.point.id}: {r.state['status']}: {r.state.get('error')}"
                                  for r in results if r.state["status"] in ("failed", "blew up")]
     if notes:
@@ -724,6 +733,8 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
         "convergence": {name: c.as_dict() for name, c in conv.items()},
         "front_frequency_two_finest": freq, "criteria": checks, "notes": notes,
     }
+    if noise:
+        summary["noise"] = noise
     store.write_json_atomic(out_dir / "converge.json", _jsonable(summary))
     return conv
 
@@ -859,16 +870,86 @@ def print_dry_run(study: Study) -> None:
         console.print(f"note: {note}")
 
 
+# ---- the round-off bands ----------------------------------------------------------------------
+
+NOISE_DIR = "noise"
+
+
+def noise_bands(results: list[LevelResult], t_end: float, out_dir: Path, seeds: int,
+                progress: bool = False) -> list[dict]:
+    """The round-off bands of the two finest completed levels (:mod:`detachwave.sweep.noise`):
+    ``seeds`` reruns of each on its mesh with the free nodes moved by round-off-level amounts, in
+    ``out_dir/noise`` (their rows in its rows.jsonl are reused when the level and the window are
+    the same), measured over the study's window. One dict per level: level, point, element size,
+    seeds, and the :func:`~detachwave.sweep.noise.bands` of the criteria's quantities."""
+    from detachwave.sweep import noise
+
+    folder = Path(out_dir) / NOISE_DIR
+    folder.mkdir(exist_ok=True)
+    completed = [k for k, r in enumerate(results) if r.state["status"] == "completed" and r.ds is not None]
+    out = []
+    for k in completed[-2:]:
+        r = results[k]
+        have = set(_seed_rows(folder, k, r.point.id, t_end, seeds)["seed"])
+        for seed in range(1, seeds + 1):
+            if seed in have:
+                continue
+            row = noise.run_config_seed(r.point.config, seed, folder / f"level{k}-seed{seed}", t_end)
+            noise.append_row(folder, {"level": k, "point": r.point.id, **row})
+            if progress:
+                print(f"round-off band: level {k} seed {seed} of {seeds} done", flush=True)
+        out.append({"level": k, "point": r.point.id,
+                    "element_size_contact": r.point.config.geometry.element_size_contact,
+                    "seeds": seeds,
+                    "bands": noise.bands(r.metrics, _seed_rows(folder, k, r.point.id, t_end, seeds),
+                                         TOLERANCES)})
+    return out
+
+
+def _seed_rows(folder: Path, level: int, point: str, t_end: float, seeds: int) -> pd.DataFrame:
+    """The rows of seeds 1 to ``seeds`` of ``level`` (its ``point``) over the window to ``t_end``."""
+    from detachwave.sweep import noise
+
+    rows = noise.read_rows(folder)
+    if rows.empty:
+        return pd.DataFrame({"seed": []})
+    return rows[(rows["level"] == level) & (rows["point"] == point)
+                & np.isclose(rows["window_end_s"], t_end, rtol=1e-12, atol=0.0)
+                & (rows["seed"] >= 1) & (rows["seed"] <= seeds)]
+
+
+def noise_rows(levels: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the round-off table (display units): per quantity, each level's value
+    and band, and the band's spread."""
+    head = ["quantity"]
+    for lv in levels:
+        h = f"{lv['element_size_contact'] * 1e3:g} mm"
+        head += [f"{h}: value", f"{h}: band ({lv['seeds']} seeds and the level)", f"{h}: spread"]
+    out = []
+    for name in TOLERANCES:
+        header, scale, spec = DISPLAY[name]
+        row = [header]
+        for lv in levels:
+            b = lv["bands"][name]
+            spread = _fmt(b["spread"], ".3f") if name in ABSOLUTE else _fmt(b["spread"], ".1%")
+            row += [_fmt(b["value"], spec, scale),
+                    f"{_fmt(b['min'], spec, scale)} .. {_fmt(b['max'], spec, scale)}", spread]
+        out.append(row)
+    return head, out
+
+
 # ---- the command ------------------------------------------------------------------------------
 
 def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float = 2.0,
              overrides: Iterable[str] = (), quick: bool = False, resume: bool = False,
              retry_failed: bool = False, workers: int | None = 1, scheduler: str | None = None,
              progress: bool = True, figure_format: str = "png", command: str = "",
-             tolerances: dict[str, float] | None = None, refine: str = "remesh"):
+             tolerances: dict[str, float] | None = None, refine: str = "remesh",
+             noise_seeds: int = 0):
     """Run (or resume) a convergence study into ``out_dir`` and write its tables and figure
     (``tolerances``: the acceptance criteria, :data:`TOLERANCES` by default; ``refine``: how the
-    levels' meshes are made, :data:`REFINE`).
+    levels' meshes are made, :data:`REFINE`; ``noise_seeds``: round-off reruns of each of the two
+    finest levels, :func:`noise_bands`, none by default).
 
     Returns ``(results, convergence, outcome)``: the :class:`LevelResult` of each level
     (coarsest first), the :class:`~detachwave.analysis.convergence.Convergence` of each quantity
@@ -878,6 +959,9 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
     from detachwave.sweep.collect import collect
 
     out_dir = Path(out_dir)
+    if not isinstance(noise_seeds, int) or noise_seeds < 0:
+        raise UserInputError(f"--noise-seeds {noise_seeds}: the number of round-off reruns per level "
+                             "must be a whole number >= 0")
     study = plan_study(config, levels, ratio, overrides, quick, out_dir, refine)
     with output_folder(out_dir, resume=resume, command="converge",
                        hint=", or --resume to continue its study"):
@@ -888,7 +972,8 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
         collect(out_dir)
         results, t_end = measure(study, out_dir)
         try:
-            conv = write_tables(study, results, t_end, out_dir, command, tolerances)
+            noise = noise_bands(results, t_end, out_dir, noise_seeds, progress) if noise_seeds else None
+            conv = write_tables(study, results, t_end, out_dir, command, tolerances, noise)
             kymograph_figure(results, t_end, out_dir, figure_format)
         finally:
             for r in results:
@@ -916,12 +1001,16 @@ def register(app) -> None:
             workers: int = typer.Option(1, "--workers", help="Levels run side by side on a local cluster."),
             scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running dask scheduler."),
             tolerance: Optional[List[str]] = typer.Option(None, "--tolerance", help="Acceptance tolerance between the two finest levels, NAME=VALUE (repeatable; a fraction, absolute for slip_fraction_in_contact); NAME one of " + ", ".join(QUANTITIES) + "; defaults: " + ", ".join(f"{k}={v:g}" for k, v in TOLERANCES.items()) + "."),
+            noise_seeds: int = typer.Option(0, "--noise-seeds", help="Round-off reruns of each of the two finest levels (their mesh's free nodes moved by 1e-9 of the body's extent): the band of each quantity, in converge.md beside the criteria."),
             dry_run: bool = typer.Option(False, "--dry-run", help="List the levels with their element sizes and estimated cost, and stop."),
             no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
             figure_format: str = format_option()) -> None:
         """Run the case at successively refined meshes; observed order and GCI of each quantity."""
         figure_format = check_format(figure_format)
         tolerances = parse_tolerances(tolerance or ())
+        if noise_seeds < 0:
+            raise UserInputError(f"--noise-seeds {noise_seeds}: the number of round-off reruns per "
+                                 "level must be a whole number >= 0")
         if dry_run:
             print_dry_run(plan_study(config, levels, ratio, set_ or (), quick, out, refine))
             return
@@ -930,11 +1019,13 @@ def register(app) -> None:
             resume=resume, retry_failed=retry_failed,
             workers=None if scheduler else workers, scheduler=scheduler,
             progress=not no_progress, figure_format=figure_format, tolerances=tolerances, refine=refine,
+            noise_seeds=noise_seeds,
             command=" ".join(["detachwave converge", config, "-o", str(out), "--levels", str(levels),
                               "--ratio", f"{ratio:g}", *(["--refine", refine] if refine != "remesh" else []),
                               *(["--quick"] if quick else []),
                               *(f"--set {item}" for item in set_ or ()),
-                              *(f"--tolerance {item}" for item in tolerance or ())]))
+                              *(f"--tolerance {item}" for item in tolerance or ()),
+                              *(["--noise-seeds", str(noise_seeds)] if noise_seeds else [])]))
         print_tables(results, conv, out, tolerances)
         typer.echo(f"tables: {out / 'converge.md'} (converge.csv, converge_order.csv, "
                    f"converge.json); kymographs: {out / ('kymographs.' + figure_format)}")

@@ -64,29 +64,62 @@ def perturbed_mesh(mesh, seed: int, amplitude: float | None = None):
     return m, amplitude
 
 
-def run_seed(study_dir: Path, level: int, seed: int, out_dir: Path, amplitude: float | None = None,
-             progress: bool = False) -> dict:
-    """Run ``level`` of the study on its mesh perturbed with ``seed`` into ``out_dir/seed<S>`` and
-    return its quantities (those of converge.csv, SI) with the seed, the amplitude (m) and the folder."""
+def run_config_seed(config, seed: int, run_dir: Path, t_end: float, amplitude: float | None = None,
+                    progress: bool = False) -> dict:
+    """Run ``config`` on its mesh perturbed with ``seed`` (:func:`perturbed_mesh`) into ``run_dir``
+    and return its quantities over the window from the start of sliding to ``t_end`` (s), as
+    :func:`~detachwave.sweep.converge.level_metrics` gives them, with the seed, the amplitude (m),
+    the window's end and the folder."""
     from detachwave.analysis import analyze
-    from detachwave.config.load import load_config
+    from detachwave.config.load import build, to_dict
     from detachwave.mesh.body import build_mesh
     from detachwave.run.procedure import simulate
     from detachwave.sweep.converge import level_metrics
 
-    study_dir = Path(study_dir)
-    point, record = level_point(study_dir, level)
-    config = load_config(study_dir / "points" / point / "config.toml")
     m, amplitude = perturbed_mesh(build_mesh(config.geometry), seed, amplitude)
-    as_mesh = load_config(study_dir / "points" / point / "config.toml",
-                          overrides=['geometry.kind="mesh"', 'geometry.mesh_file="in-memory"',
-                                     "geometry.subdivide=1"])
-    run = Path(out_dir) / f"seed{seed}"
-    ds = simulate(as_mesh, run, progress=progress, overwrite=True, analyze=False, mesh=m)
+    data = to_dict(config)
+    data["geometry"].update(kind="mesh", mesh_file="in-memory", subdivide=1)
+    ds = simulate(build(data, "noise run"), run_dir, progress=progress, overwrite=True,
+                  analyze=False, mesh=m)
+    try:
+        metrics = level_metrics(ds, analyze(ds, t_max=t_end), config.loading.ramp_time, t_end)
+    finally:
+        ds.close()
+    return {"seed": seed, "amplitude_m": amplitude, "window_end_s": t_end, "folder": str(run_dir),
+            **metrics}
+
+
+def run_seed(study_dir: Path, level: int, seed: int, out_dir: Path, amplitude: float | None = None,
+             progress: bool = False) -> dict:
+    """Run ``level`` of a finished study on its mesh perturbed with ``seed`` into
+    ``out_dir/level<K>-seed<S>`` (over the study's window) and return its row (:func:`run_config_seed`,
+    with the level and its point)."""
+    from detachwave.config.load import load_config
+
+    study_dir = Path(study_dir)
+    point, _ = level_point(study_dir, level)
+    config = load_config(study_dir / "points" / point / "config.toml")
     t_end = json.loads((study_dir / "converge.json").read_text())["window"]["end_s"]
-    metrics = level_metrics(ds, analyze(ds, t_max=t_end), config.loading.ramp_time, t_end)
-    return {"level": level, "point": point, "seed": seed, "amplitude_m": amplitude,
-            "folder": str(run), **metrics}
+    row = run_config_seed(config, seed, Path(out_dir) / f"level{level}-seed{seed}", t_end, amplitude, progress)
+    return {"level": level, "point": point, **row}
+
+
+def bands(values: dict[str, float], rows: pd.DataFrame, names) -> dict[str, dict]:
+    """Per quantity of ``names``: the band (min, max) of a level's own value (``values``) and its
+    seeds' (``rows``, NaN left out), the number of runs in it and its spread (relative to the
+    level's value; absolute for the slip fraction)."""
+    out = {}
+    for name in names:
+        ref = values.get(name)
+        ref = math.nan if ref is None else float(ref)
+        seeds = rows[name].tolist() if name in rows else []
+        v = np.array([ref] + [math.nan if x is None else float(x) for x in seeds])
+        ok = v[np.isfinite(v)]
+        lo, hi = (float(ok.min()), float(ok.max())) if ok.size else (math.nan, math.nan)
+        spread = ((hi - lo) if name == "slip_fraction_in_contact"
+                  else (hi - lo) / abs(ref) if math.isfinite(ref) and ref else math.nan)
+        out[name] = {"value": ref, "min": lo, "max": hi, "runs": int(ok.size), "spread": spread}
+    return out
 
 
 def append_row(out_dir: Path, row: dict) -> None:
@@ -124,32 +157,24 @@ def compare_to_level(study_dir: Path, row: dict, names=None) -> list[str]:
 
 
 def noise_table(study_dir: Path, out_dir: Path) -> pd.DataFrame:
-    """Per level measured and quantity: the level's value, the minimum and maximum over the level
-    and its perturbed seeds (seed 0 is the level itself), the number of runs, and the change to the
-    next finer level of the study (relative to the finer one; absolute for the slip fraction), so
-    that a change can be read against the band."""
+    """Per level measured and quantity: :func:`bands` of the level and its perturbed seeds (seed 0
+    is the level itself) and the change to the next finer level of the study (relative to the
+    finer one; absolute for the slip fraction), so that a change can be read against the band."""
     from detachwave.sweep.converge import QUANTITIES
 
-    summary = json.loads((Path(study_dir) / "converge.json").read_text())
-    records = summary["level_results"]
+    records = json.loads((Path(study_dir) / "converge.json").read_text())["level_results"]
     rows = read_rows(out_dir)
     out = []
     for level in sorted(set(rows["level"])) if not rows.empty else []:
-        seeds = rows[(rows["level"] == level) & (rows["seed"] != 0)]
         base = records[level]
         finer = records[level + 1] if level + 1 < len(records) else None
-        for name in QUANTITIES:
-            values = [base.get(name)] + seeds[name].tolist() if name in seeds else [base.get(name)]
-            v = np.array([math.nan if x is None else float(x) for x in values])
-            ok = v[np.isfinite(v)]
+        seeds = rows[(rows["level"] == level) & (rows["seed"] != 0)]
+        for name, band in bands(base, seeds, QUANTITIES).items():
             change = math.nan
             if finer is not None and finer.get(name) is not None and base.get(name) is not None:
                 a, b = float(base[name]), float(finer[name])
                 change = (b - a) if name == "slip_fraction_in_contact" else (b - a) / b if b else math.nan
-            lo, hi = (float(ok.min()), float(ok.max())) if ok.size else (math.nan, math.nan)
-            ref = float(base[name]) if base.get(name) is not None else math.nan
-            spread = ((hi - lo) if name == "slip_fraction_in_contact" else (hi - lo) / abs(ref)
-                      if ref else math.nan)
-            out.append({"level": level, "quantity": name, "level_value": ref, "min": lo, "max": hi,
-                        "runs": int(ok.size), "spread": spread, "change_to_finer": change})
+            out.append({"level": level, "quantity": name, "level_value": band["value"],
+                        "min": band["min"], "max": band["max"], "runs": band["runs"],
+                        "spread": band["spread"], "change_to_finer": change})
     return pd.DataFrame(out)
