@@ -52,6 +52,8 @@ from detachwave.analysis.convergence import FORMAL_ORDER, Convergence, assess
 from detachwave.config.load import parse_override, read_toml
 from detachwave.errors import UserInputError
 from detachwave.sweep import store
+from detachwave.sweep.metrics import ABSOLUTE, QUANTITIES, level_metrics
+from detachwave.sweep.metrics import number as _num
 from detachwave.sweep.plan import BUILTIN_BASES, Point, SweepSpec, build_plan, plan_table
 
 CONTACT_KEY = "geometry.element_size_contact"
@@ -65,19 +67,6 @@ BASE_FILE = "base.toml"
 QUICK_TIMES = {"loading.indentation_time": 1.0e-3, "loading.hold_time": 0.8e-3,
                "loading.sliding_time": 2.5e-3}
 
-# quantity -> (unit, description); the order of the tables
-QUANTITIES = {
-    "onset_time": ("s", "onset of the first forward front after the start of sliding"),
-    "forward_speed_median": ("m/s", "median speed of the forward fronts"),
-    "forward_speed_max": ("m/s", "speed of the fastest forward front (its mean speed)"),
-    "rebound_speed_median": ("m/s", "median speed of the rebound fronts"),
-    "front_frequency": ("Hz", "frequency of forward fronts crossing the scratch point x = 0"),
-    "ft_fn_mean": ("1", "mean Ft/Fn over sliding after the ramp"),
-    "slip_fraction_in_contact": ("1", "fraction of the tracked point's slip made in contact"),
-    "contact_length_mean": ("m", "mean contact length over sliding after the ramp"),
-}
-# quantities compared by their absolute change (a fraction near 0 has no useful relative change)
-ABSOLUTE = ("slip_fraction_in_contact",)
 # the acceptance tolerances between the two finest levels (relative changes, absolute for ABSOLUTE):
 # the criteria a converged demo must meet (the crossing frequency also passes within the two
 # levels' combined standard error); --tolerance NAME=VALUE changes them
@@ -359,45 +348,6 @@ def common_window(states: list[dict], slide_start: list[float]) -> float:
     ends = [s["end_time"] for s, t0 in zip(states, slide_start)
             if np.isfinite(s["end_time"]) and np.isfinite(t0) and s["end_time"] > t0]
     return float(min(ends)) if ends else math.nan
-
-
-def _num(value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return math.nan
-    return value if math.isfinite(value) else math.nan
-
-
-def level_metrics(ds, analysis, ramp_time: float, t_max: float) -> dict:
-    """The quantities of one level (SI; :data:`QUANTITIES`) from its result and analysis."""
-    t0 = float(ds.attrs.get("sliding_start_time", 0.0))
-    fronts = analysis.fronts
-    forward = fronts[fronts["kind"] == "forward"]
-    rebound = fronts[fronts["kind"] == "rebound"]
-    out = {"n_forward": int(len(forward)), "n_rebound": int(len(rebound)),
-           "onset_time": float(forward["t_start"].min()) - t0 if len(forward) else math.nan,
-           "forward_speed_median": float(forward["speed_mean"].median()) if len(forward) else math.nan,
-           "forward_speed_max": float(forward["speed_mean"].max()) if len(forward) else math.nan,
-           "rebound_speed_median": float(rebound["speed_mean"].median()) if len(rebound) else math.nan}
-    freq = analysis.frequency
-    out["front_frequency"] = _num(freq.front_mean) if freq is not None else math.nan
-    out["front_frequency_uncertainty"] = _num(freq.front_uncertainty) if freq is not None else math.nan
-    out["front_crossings"] = int(freq.front_crossing_times.size) if freq is not None else 0
-    ss = analysis.stick_slip
-    out["slip_fraction_in_contact"] = _num(ss.fraction_in_contact) if ss is not None else math.nan
-    time = np.asarray(ds["time"].values, float)
-    keep = (time >= t0 + ramp_time) & (time <= t_max * (1 + 1e-12))
-    ft = np.asarray(ds["tangential_force"].values, float)[keep]
-    fn = np.asarray(ds["normal_force"].values, float)[keep]
-    ok = np.isfinite(ft) & np.isfinite(fn) & (fn != 0)
-    out["ft_fn_mean"] = float(np.mean(ft[ok] / fn[ok])) if ok.any() else math.nan
-    length = np.asarray(ds["contact_length"].values, float)[keep]
-    length = length[np.isfinite(length)]
-    out["contact_length_mean"] = float(length.mean()) if length.size else math.nan
-    for name in ("n_elements", "time_step", "n_steps", "wall_time"):
-        out[name] = _num(ds.attrs.get(name))
-    return out
 
 
 @dataclass

@@ -5,7 +5,7 @@ measured as what round-off-level changes do to it: the level's own mesh with eve
 on none of its named sets (contact surface, anchored face, sides) moved by a uniform random
 vector of at most ``amplitude`` per coordinate (by default 1e-9 of the body's largest extent,
 2e-11 m on the demo's half-disk radius of 20 mm), run with the level's config and measured
-over the study's window with the study's own :func:`~detachwave.sweep.converge.level_metrics`.
+over the study's window with the study's own :func:`~detachwave.sweep.metrics.level_metrics`.
 Seed 0 moves nothing: it reruns the level's mesh through the importer and must give the level's
 numbers exactly (checked by :func:`compare_to_level`), which tests the bookkeeping of the rest.
 
@@ -68,13 +68,13 @@ def run_config_seed(config, seed: int, run_dir: Path, t_end: float, amplitude: f
                     progress: bool = False) -> dict:
     """Run ``config`` on its mesh perturbed with ``seed`` (:func:`perturbed_mesh`) into ``run_dir``
     and return its quantities over the window from the start of sliding to ``t_end`` (s), as
-    :func:`~detachwave.sweep.converge.level_metrics` gives them, with the seed, the amplitude (m),
+    :func:`~detachwave.sweep.metrics.level_metrics` gives them, with the seed, the amplitude (m),
     the window's end and the folder."""
     from detachwave.analysis import analyze
     from detachwave.config.load import build, to_dict
     from detachwave.mesh.body import build_mesh
     from detachwave.run.procedure import simulate
-    from detachwave.sweep.converge import level_metrics
+    from detachwave.sweep.metrics import level_metrics
 
     m, amplitude = perturbed_mesh(build_mesh(config.geometry), seed, amplitude)
     data = to_dict(config)
@@ -141,9 +141,9 @@ def read_rows(out_dir: Path) -> pd.DataFrame:
 
 def compare_to_level(study_dir: Path, row: dict, names=None) -> list[str]:
     """The quantities of an unperturbed (seed 0) row that differ from the level's converge.json
-    record (names of :data:`~detachwave.sweep.converge.QUANTITIES` by default): empty when the rerun
+    record (names of :data:`~detachwave.sweep.metrics.QUANTITIES` by default): empty when the rerun
     reproduces the level."""
-    from detachwave.sweep.converge import QUANTITIES
+    from detachwave.sweep.metrics import QUANTITIES
 
     _, record = level_point(study_dir, int(row["level"]))
     differ = []
@@ -160,7 +160,7 @@ def noise_table(study_dir: Path, out_dir: Path) -> pd.DataFrame:
     """Per level measured and quantity: :func:`bands` of the level and its perturbed seeds (seed 0
     is the level itself) and the change to the next finer level of the study (relative to the
     finer one; absolute for the slip fraction), so that a change can be read against the band."""
-    from detachwave.sweep.converge import QUANTITIES
+    from detachwave.sweep.metrics import QUANTITIES
 
     records = json.loads((Path(study_dir) / "converge.json").read_text())["level_results"]
     rows = read_rows(out_dir)
