@@ -319,3 +319,26 @@ def test_noise_seeds_put_round_off_bands_beside_the_criteria(study, tmp_path):
     converge("demo", copy, levels=2, overrides=TINY, resume=True, progress=False, noise_seeds=1)
     assert len(noise.read_rows(copy / "noise")) == 2                      # nothing rerun
     assert main(["converge", "demo", "-o", str(tmp_path / "s"), "--dry-run", "--noise-seeds", "-1"]) == 2
+
+
+def test_a_seed_that_blows_up_is_recorded_and_left_out_of_the_band(study, tmp_path, monkeypatch):
+    """A round-off rerun that goes unstable is a result: its row says so, the study's tables are
+    still written, and the band holds only the runs that completed (here the level alone)."""
+    import shutil
+
+    from detachwave.errors import SimulationUnstable
+    from detachwave.sweep import noise
+
+    def unstable(*args, **kwargs):
+        raise SimulationUnstable("kinetic energy grew by 1e6 at t = 0.5 ms")
+
+    monkeypatch.setattr(noise, "run_config_seed", unstable)
+    copy = tmp_path / "study"
+    shutil.copytree(study, copy)
+    converge("demo", copy, levels=2, overrides=TINY, resume=True, progress=False, noise_seeds=1)
+    summary = json.loads((copy / "converge.json").read_text())
+    assert [lv["blew_up"] for lv in summary["noise"]] == [1, 1]
+    assert all(lv["bands"]["ft_fn_mean"]["runs"] == 1 for lv in summary["noise"])
+    rows = noise.read_rows(copy / "noise")
+    assert rows["status"].tolist() == ["blew up", "blew up"]
+    assert "1 of them blew up" in (copy / "converge.md").read_text()

@@ -50,7 +50,7 @@ import pandas as pd
 
 from detachwave.analysis.convergence import FORMAL_ORDER, Convergence, assess
 from detachwave.config.load import parse_override, read_toml
-from detachwave.errors import UserInputError
+from detachwave.errors import SimulationUnstable, UserInputError
 from detachwave.sweep import store
 from detachwave.sweep.metrics import ABSOLUTE, QUANTITIES, level_metrics
 from detachwave.sweep.metrics import number as _num
@@ -844,15 +844,22 @@ def noise_bands(results: list[LevelResult], t_end: float, out_dir: Path, seeds: 
         for seed in range(1, seeds + 1):
             if seed in have:
                 continue
-            row = noise.run_config_seed(r.point.config, seed, folder / f"level{k}-seed{seed}", t_end)
-            noise.append_row(folder, {"level": k, "point": r.point.id, **row})
+            run_dir = folder / f"level{k}-seed{seed}"
+            try:
+                row = noise.run_config_seed(r.point.config, seed, run_dir, t_end)
+                status = "completed"
+            except SimulationUnstable as err:          # a result: recorded, left out of the band
+                row = {"seed": seed, "window_end_s": t_end, "folder": str(run_dir), "error": str(err)}
+                status = "blew up"
+            noise.append_row(folder, {"level": k, "point": r.point.id, "status": status, **row})
             if progress:
-                print(f"round-off band: level {k} seed {seed} of {seeds} done", flush=True)
+                print(f"round-off band: level {k} seed {seed} of {seeds}: {status}", flush=True)
+        rows = _seed_rows(folder, k, r.point.id, t_end, seeds)
+        blew_up = int((rows["status"] == "blew up").sum()) if "status" in rows else 0
         out.append({"level": k, "point": r.point.id,
                     "element_size_contact": r.point.config.geometry.element_size_contact,
-                    "seeds": seeds,
-                    "bands": noise.bands(r.metrics, _seed_rows(folder, k, r.point.id, t_end, seeds),
-                                         TOLERANCES)})
+                    "seeds": seeds, "blew_up": blew_up,
+                    "bands": noise.bands(r.metrics, rows, TOLERANCES)})
     return out
 
 
@@ -874,7 +881,8 @@ def noise_rows(levels: list[dict]) -> tuple[list[str], list[list[str]]]:
     head = ["quantity"]
     for lv in levels:
         h = f"{lv['element_size_contact'] * 1e3:g} mm"
-        head += [f"{h}: value", f"{h}: band ({lv['seeds']} seeds and the level)", f"{h}: spread"]
+        seeds = f"{lv['seeds']} seeds" + (f", {lv['blew_up']} of them blew up," if lv.get("blew_up") else "")
+        head += [f"{h}: value", f"{h}: band ({seeds} and the level)", f"{h}: spread"]
     out = []
     for name in TOLERANCES:
         header, scale, spec = DISPLAY[name]
