@@ -3,15 +3,16 @@
 The solver is deterministic: the same mesh and config run bit for bit. So a level's noise is
 measured as what round-off-level changes do to it: the level's own mesh with every node that is
 on none of its named sets (contact surface, anchored face, sides) moved by a uniform random
-vector of at most ``amplitude`` per coordinate (by default 1e-9 of the body's largest extent,
-2e-11 m on the demo's half-disk radius of 20 mm), run with the level's config and measured
+vector of at most ``amplitude`` per coordinate (by default 1e-9 of the body's largest extent:
+4e-11 m on the demo's half-disk, 40 mm wide), run with the level's config and measured
 over the study's window with the study's own :func:`~detachwave.sweep.metrics.level_metrics`.
 Seed 0 moves nothing: it reruns the level's mesh through the importer and must give the level's
 numbers exactly (checked by :func:`compare_to_level`), which tests the bookkeeping of the rest.
 
-Stick-slip amplifies such differences over a few cycles (docs/own-sample.md, section 8), so the
-spread of the seeds is the band within which a change between two levels says nothing about the
-mesh. ``benchmarks/converge_noise.py`` is the command line.
+Stick-slip amplifies such differences (from the start of sliding on: docs/convergence.md), so
+the spread of the seeds is the band within which a change between two levels says nothing about
+the mesh. ``detachwave converge --noise-seeds`` runs it for the two finest levels,
+``benchmarks/converge_noise.py`` for any level.
 """
 from __future__ import annotations
 
