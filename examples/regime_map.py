@@ -28,6 +28,7 @@ import numpy as np
 import detachwave as dw
 from detachwave.config.load import tomllib
 from detachwave.errors import SimulationUnstable
+from detachwave.sweep.metrics import number as _f
 
 # ---------------------------------------------------------------------------------------------
 # The map
@@ -105,14 +106,6 @@ def classify(m: dict) -> str:
     if m["stick_time_fraction"] >= STICK_TIME_FRACTION:
         return "stick_slip"
     return "steady_sliding"
-
-
-def _f(value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return math.nan
-    return value if math.isfinite(value) else math.nan
 
 
 def chain_fronts(forward) -> list[list]:
