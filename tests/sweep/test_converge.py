@@ -342,3 +342,71 @@ def test_a_seed_that_blows_up_is_recorded_and_left_out_of_the_band(study, tmp_pa
     rows = noise.read_rows(copy / "noise")
     assert rows["status"].tolist() == ["blew up", "blew up"]
     assert "1 of them blew up" in (copy / "converge.md").read_text()
+
+
+def test_interim_reads_a_level_under_way_from_its_checkpoint(study, tmp_path):
+    """converge --interim on a copy of the tiny study whose finest level is made "under way": no
+    marker, a checkpoint.npz of its config and a result.checkpoint.nc that stops 0.25 ms into sliding. Nothing runs; the tables go
+    to interim/ over the window that ends at the checkpoint, the level's status says so, mean Ft/Fn
+    is recomputed by hand over that window, and the study's own tables are not touched."""
+    import shutil
+
+    from detachwave.run.checkpoint import RESULT_COPY
+    from detachwave.sweep.converge import INTERIM
+
+    copy = tmp_path / "study"
+    shutil.copytree(study, copy)
+    table = pd.read_csv(copy / "converge.csv")
+    fine = copy / "points" / table["point"].iloc[1]
+    (fine / store.DONE).unlink()
+    with xr.open_dataset(fine / "result.nc", engine="h5netcdf") as ds:
+        t_cut = float(ds.attrs["sliding_start_time"]) + 2.5e-4
+        part = ds.sel(time=slice(None, t_cut)).load()
+    part.to_netcdf(fine / RESULT_COPY, engine="h5netcdf")
+    (fine / "result.nc").unlink()                   # a running level's file is not read
+    point = plan_study("demo", 2, 2.0, TINY, out_dir=copy).points[1]
+    np.savez(fine / "checkpoint.npz", config_hash=np.array(point.config_hash))
+    own = {name: (copy / name).read_bytes() for name in ("converge.md", "converge.json", "converge.csv")}
+    argv = ["converge", "demo", "-o", str(copy), "--levels", "2", "--interim", "--no-progress"]
+    for item in TINY:
+        argv += ["--set", item]
+    assert main(argv) == 0
+    assert {name: (copy / name).read_bytes() for name in own} == own
+    assert not (fine / "result.nc").exists() and not (fine / store.DONE).exists()   # nothing ran
+    summary = json.loads((copy / INTERIM / "converge.json").read_text())
+    t_end = float(part["time"][-1])
+    assert summary["window"]["end_s"] == pytest.approx(t_end, rel=1e-12)
+    assert [r["status"] for r in summary["level_results"]] == ["completed", "under way"]
+    ramp = 1.0e-4                                   # loading.ramp_time of the defaults
+    for k, path in enumerate([copy / "points" / table["point"].iloc[0] / "result.nc", fine / RESULT_COPY]):
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            win = ds.sel(time=slice(ds.attrs["sliding_start_time"] + ramp, t_end))
+            ratio = (win["tangential_force"] / win["normal_force"]).values
+            assert summary["level_results"][k]["ft_fn_mean"] == pytest.approx(np.mean(ratio), rel=1e-9)
+    md = (copy / INTERIM / "converge.md").read_text()
+    assert f"under way (checkpoint at {t_end * 1e3:.3f} ms)" in md and "interim reading" in md
+    assert summary["criteria"][-1]["met"] is False              # a level under way has not completed
+    assert (copy / INTERIM / "kymographs.png").stat().st_size > 10_000
+    # a checkpoint of another config under way is refused
+    np.savez(fine / "checkpoint.npz", config_hash=np.array("0" * 64))
+    with pytest.raises(UserInputError, match="under way run another config"):
+        converge("demo", copy, levels=2, overrides=TINY, interim=True, progress=False)
+
+
+def test_interim_refuses_what_it_cannot_read(study, tmp_path):
+    """--interim on a folder with no study, with another config than the study's, or with
+    --noise-seeds: one message each, exit code 2."""
+    base = ["converge", "demo", "--levels", "2", "--interim", "--no-progress"]
+    tiny = [a for item in TINY for a in ("--set", item)]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main([*base, "-o", str(empty), *tiny]) == 2
+    assert main([*base, "-o", str(study), *tiny, "--set", "loading.sliding_velocity=2.0"]) == 2
+    assert main([*base, "-o", str(study), *tiny, "--noise-seeds", "1"]) == 2
+    with pytest.raises(UserInputError, match="another config"):
+        converge("demo", study, levels=2, overrides=[*TINY, "loading.sliding_velocity=2.0"],
+                 interim=True, progress=False)
+    with pytest.raises(UserInputError, match="none of this study's levels"):
+        converge("demo", study, levels=2, overrides=[*TINY, "geometry.element_size_contact=6e-4"],
+                 interim=True, progress=False)
+    assert not (study / "interim").exists()

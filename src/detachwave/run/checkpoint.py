@@ -126,6 +126,18 @@ def _refuse(path: Path, why: str) -> UserInputError:
                           "(with --overwrite to replace the run folder)")
 
 
+def stored_config_hash(out_dir: Path) -> str | None:
+    """The ``config_hash`` of the checkpoint in ``out_dir`` (that member alone is read), or None
+    when there is none or it cannot be read. For a look at a run under way; :func:`load` checks
+    a checkpoint fully before resuming it."""
+    path = Path(out_dir) / NAME
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return str(data["config_hash"])
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+        return None
+
+
 def load(out_dir: Path, config=None) -> dict | None:
     """The state saved in ``out_dir`` as a dict (the keys :func:`save` writes, arrays and plain
     numbers), or None when there is no checkpoint. With ``config``, a checkpoint of another config

@@ -35,6 +35,8 @@ Layout of DIR (a sweep folder, :mod:`detachwave.sweep.store`, plus the study's o
     converge.md          the tables in markdown, with the acceptance criteria (TOLERANCES)
     converge.json        the study: levels, window, quantities, convergence, notes
     kymographs.<fmt>     the kymographs of all levels side by side (same axes and colour scale)
+    interim/             ``--interim``: the same tables and figure for the levels completed so far
+                         and those under way, read from their last checkpoint (:func:`interim_reading`)
 """
 from __future__ import annotations
 
@@ -328,9 +330,17 @@ def _end_time(path: Path) -> float:
         return math.nan
 
 
-def level_state(point: Point, out_dir: Path) -> dict:
+def level_state(point: Point, out_dir: Path, interim: bool = False) -> dict:
     """Status of one level: ``completed``, ``blew up``, ``failed`` or ``not run``, with the
-    error and the last recorded time (s)."""
+    error, the last recorded time (s) and the result file to measure (``result_path``).
+
+    With ``interim``, a level without a marker whose run has written a solver checkpoint is
+    ``under way``: it is measured from the copy of its result file taken at that checkpoint
+    (:data:`~detachwave.run.checkpoint.RESULT_COPY`, replaced atomically by the running solver, so
+    it can be read while the level runs), up to the checkpoint's last frame."""
+    from detachwave.run.checkpoint import NAME as CHECKPOINT
+    from detachwave.run.checkpoint import RESULT_COPY
+
     folder = store.point_dir(out_dir, point.id)
     record = store.marker(folder) or {}
     state = store.point_state(folder)
@@ -338,9 +348,12 @@ def level_state(point: Point, out_dir: Path) -> dict:
     if _blew_up(record):
         status = "blew up"
     result = folder / "result.nc"
-    end = _end_time(result) if status in ("completed", "blew up") and result.exists() else math.nan
-    return {"status": status, "error": record.get("error") if status != "completed" else None,
-            "run_time": record.get("run_time", math.nan), "end_time": end}
+    if interim and status == "not run" and (folder / RESULT_COPY).exists() and (folder / CHECKPOINT).exists():
+        status, result = "under way", folder / RESULT_COPY
+    end = (_end_time(result) if status in ("completed", "blew up", "under way") and result.exists()
+           else math.nan)
+    return {"status": status, "error": record.get("error") if status in ("failed", "blew up") else None,
+            "run_time": record.get("run_time", math.nan), "end_time": end, "result_path": str(result)}
 
 
 def common_window(states: list[dict], slide_start: list[float]) -> float:
@@ -361,16 +374,15 @@ class LevelResult:
     analysis: Any = None
 
 
-def measure(study: Study, out_dir: Path) -> tuple[list[LevelResult], float]:
-    """Every level's quantities over the common window; returns them and the window's end (s)."""
+def measure(study: Study, out_dir: Path, interim: bool = False) -> tuple[list[LevelResult], float]:
+    """Every level's quantities over the common window; returns them and the window's end (s).
+    ``interim``: levels under way count with their last checkpoint (:func:`level_state`)."""
     from detachwave.analysis import analyze
     from detachwave.run.recorder import open_result
 
-    states = [level_state(p, out_dir) for p in study.points]
-    datasets = []
-    for p, s in zip(study.points, states):
-        path = store.point_dir(out_dir, p.id) / "result.nc"
-        datasets.append(open_result(path) if np.isfinite(s["end_time"]) else None)
+    states = [level_state(p, out_dir, interim) for p in study.points]
+    datasets = [open_result(Path(s["result_path"])) if np.isfinite(s["end_time"]) else None
+                for s in states]
     slide = [float(ds.attrs.get("sliding_start_time", math.nan)) if ds is not None else math.nan
              for ds in datasets]
     t_end = common_window(states, slide)
@@ -466,6 +478,9 @@ def _status_text(r: LevelResult) -> str:
     s = r.state
     if s["status"] == "blew up":
         return f"blew up at {s['end_time'] * 1e3:.3f} ms" if math.isfinite(s["end_time"]) else "blew up"
+    if s["status"] == "under way":
+        return (f"under way (checkpoint at {s['end_time'] * 1e3:.3f} ms)" if math.isfinite(s["end_time"])
+                else "under way")
     return s["status"]
 
 
@@ -667,6 +682,9 @@ def write_tables(study: Study, results: list[LevelResult], t_end: float, out_dir
                  "not use the bands.", "", _markdown(*noise_rows(noise)), ""]
     notes = list(study.notes) + [f"level {r.point.id}: {r.state['status']}: {r.state.get('error')}"
                                  for r in results if r.state["status"] in ("failed", "blew up")]
+    notes += [f"interim reading: level {r.point.id} is under way; it is measured from its last "
+              f"solver checkpoint ({_status_text(r)}), and the common window ends there"
+              for r in results if r.state["status"] == "under way"]
     if notes:
         text += ["Notes:", ""] + [f"- {n}" for n in notes] + [""]
     (out_dir / "converge.md").write_text("\n".join(text))
@@ -903,11 +921,16 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
              retry_failed: bool = False, workers: int | None = 1, scheduler: str | None = None,
              progress: bool = True, figure_format: str = "png", command: str = "",
              tolerances: dict[str, float] | None = None, refine: str = "remesh",
-             noise_seeds: int = 0):
+             noise_seeds: int = 0, interim: bool = False):
     """Run (or resume) a convergence study into ``out_dir`` and write its tables and figure
     (``tolerances``: the acceptance criteria, :data:`TOLERANCES` by default; ``refine``: how the
     levels' meshes are made, :data:`REFINE`; ``noise_seeds``: round-off reruns of each of the two
     finest levels, :func:`noise_bands`, none by default).
+
+    ``interim``: run nothing; measure the levels completed so far and those under way (from their
+    last solver checkpoint, :func:`level_state`; a study may be running in ``out_dir`` meanwhile)
+    over their common window, and write the tables and figure into ``out_dir/interim`` (replaced
+    at each call), leaving the study's own files alone; :func:`interim_reading`.
 
     Returns ``(results, convergence, outcome)``: the :class:`LevelResult` of each level
     (coarsest first), the :class:`~detachwave.analysis.convergence.Convergence` of each quantity
@@ -920,7 +943,11 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
     if not isinstance(noise_seeds, int) or noise_seeds < 0:
         raise UserInputError(f"--noise-seeds {noise_seeds}: the number of round-off reruns per level "
                              "must be a whole number >= 0")
+    if interim and noise_seeds:
+        raise UserInputError("--interim runs nothing, so it cannot run --noise-seeds: give one or the other")
     study = plan_study(config, levels, ratio, overrides, quick, out_dir, refine)
+    if interim:
+        return interim_reading(study, out_dir, command, tolerances, figure_format)
     with output_folder(out_dir, resume=resume, command="converge",
                        hint=", or --resume to continue its study"):
         write_plan(study, out_dir, config)
@@ -934,10 +961,55 @@ def converge(config: str, out_dir: str | Path, *, levels: int = 3, ratio: float 
             conv = write_tables(study, results, t_end, out_dir, command, tolerances, noise)
             kymograph_figure(results, t_end, out_dir, figure_format)
         finally:
-            for r in results:
-                if r.ds is not None:
-                    r.ds.close()
+            _close(results)
     return results, conv, outcome
+
+
+def _close(results: list[LevelResult]) -> None:
+    for r in results:
+        if r.ds is not None:
+            r.ds.close()
+
+
+INTERIM = "interim"        # the folder of DIR that --interim writes
+
+
+def interim_reading(study: Study, out_dir: Path, command: str = "",
+                    tolerances: dict[str, float] | None = None, figure_format: str = "png"):
+    """The tables and figure of :func:`converge` for the levels of ``study`` found in ``out_dir``,
+    completed or under way, written into ``out_dir/interim``. Returns what :func:`converge` does,
+    with no sweep outcome (None). A folder that holds none of the study's levels is refused."""
+    from detachwave.run.checkpoint import stored_config_hash
+    from detachwave.sweep.dask_runner import _check_stale
+
+    if not (out_dir / "sweep.json").is_file():
+        raise UserInputError(f"{out_dir}: no convergence study here (no sweep.json); --interim reads "
+                             "a study that `detachwave converge` has started in this folder")
+    folders = [store.point_dir(out_dir, p.id) for p in study.points]
+    if not any(f.exists() for f in folders):
+        raise UserInputError(f"{out_dir}: none of this study's levels is in the folder; give --interim "
+                             "the CONFIG, --levels, --ratio, --refine, --quick and --set the study "
+                             "was started with (its sweep.toml lists them)")
+    _check_stale(study.points, out_dir)         # a completed level of another config
+    stale = [p.id for p, s in zip(study.points, (level_state(p, out_dir, True) for p in study.points))
+             if s["status"] == "under way"
+             and stored_config_hash(store.point_dir(out_dir, p.id)) not in p.config_hashes]
+    if stale:
+        raise UserInputError(f"'{out_dir}': the level(s) {', '.join(stale)} under way run another config "
+                             "than this one (their checkpoint's config hash differs); give --interim "
+                             "the config and --set the study was started with (its sweep.toml)")
+    target = out_dir / INTERIM
+    results, t_end = measure(study, out_dir, interim=True)
+    try:
+        if not math.isfinite(t_end):
+            raise UserInputError(f"{out_dir}: no level has frames past the start of sliding yet, so "
+                                 "there is nothing to measure; try again once a level is sliding")
+        target.mkdir(exist_ok=True)
+        conv = write_tables(study, results, t_end, target, command, tolerances)
+        kymograph_figure(results, t_end, target, figure_format)
+    finally:
+        _close(results)
+    return results, conv, None
 
 
 def register(app) -> None:
@@ -960,6 +1032,7 @@ def register(app) -> None:
             scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running dask scheduler."),
             tolerance: Optional[List[str]] = typer.Option(None, "--tolerance", help="Acceptance tolerance between the two finest levels, NAME=VALUE (repeatable; a fraction, absolute for slip_fraction_in_contact); NAME one of " + ", ".join(QUANTITIES) + "; defaults: " + ", ".join(f"{k}={v:g}" for k, v in TOLERANCES.items()) + "."),
             noise_seeds: int = typer.Option(0, "--noise-seeds", help="Round-off reruns of each of the two finest levels (their mesh's free nodes moved by 1e-9 of the body's extent): the band of each quantity, in converge.md beside the criteria."),
+            interim: bool = typer.Option(False, "--interim", help="Run nothing: measure the levels completed so far and those under way (from their last checkpoint; the study may be running) over their common window, into DIR/interim."),
             dry_run: bool = typer.Option(False, "--dry-run", help="List the levels with their element sizes and estimated cost, and stop."),
             no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
             figure_format: str = format_option()) -> None:
@@ -977,17 +1050,19 @@ def register(app) -> None:
             resume=resume, retry_failed=retry_failed,
             workers=None if scheduler else workers, scheduler=scheduler,
             progress=not no_progress, figure_format=figure_format, tolerances=tolerances, refine=refine,
-            noise_seeds=noise_seeds,
+            noise_seeds=noise_seeds, interim=interim,
             command=" ".join(["detachwave converge", config, "-o", str(out), "--levels", str(levels),
                               "--ratio", f"{ratio:g}", *(["--refine", refine] if refine != "remesh" else []),
                               *(["--quick"] if quick else []),
                               *(f"--set {item}" for item in set_ or ()),
                               *(f"--tolerance {item}" for item in tolerance or ()),
-                              *(["--noise-seeds", str(noise_seeds)] if noise_seeds else [])]))
-        print_tables(results, conv, out, tolerances)
-        typer.echo(f"tables: {out / 'converge.md'} (converge.csv, converge_order.csv, "
-                   f"converge.json); kymographs: {out / ('kymographs.' + figure_format)}")
-        if outcome.failed:
+                              *(["--noise-seeds", str(noise_seeds)] if noise_seeds else []),
+                              *(["--interim"] if interim else [])]))
+        where = out / INTERIM if interim else out
+        print_tables(results, conv, where, tolerances)
+        typer.echo(f"tables: {where / 'converge.md'} (converge.csv, converge_order.csv, "
+                   f"converge.json); kymographs: {where / ('kymographs.' + figure_format)}")
+        if outcome is not None and outcome.failed:
             typer.echo("some levels failed (not a blow-up): see converge.md; rerun them with "
                        "--resume --retry-failed", err=True)
             raise typer.Exit(1)
