@@ -351,7 +351,7 @@ def test_interim_reads_a_level_under_way_from_its_checkpoint(study, tmp_path):
     is recomputed by hand over that window, and the study's own tables are not touched."""
     import shutil
 
-    from detachwave.run.checkpoint import RESULT_COPY
+    from detachwave.run.checkpoint import RESULT_COPY, config_hash
     from detachwave.sweep.converge import INTERIM
 
     copy = tmp_path / "study"
@@ -365,7 +365,7 @@ def test_interim_reads_a_level_under_way_from_its_checkpoint(study, tmp_path):
     part.to_netcdf(fine / RESULT_COPY, engine="h5netcdf")
     (fine / "result.nc").unlink()                   # a running level's file is not read
     point = plan_study("demo", 2, 2.0, TINY, out_dir=copy).points[1]
-    np.savez(fine / "checkpoint.npz", config_hash=np.array(point.config_hash))
+    np.savez(fine / "checkpoint.npz", config_hash=np.array(config_hash(point.config)))   # as the solver writes it
     own = {name: (copy / name).read_bytes() for name in ("converge.md", "converge.json", "converge.csv")}
     argv = ["converge", "demo", "-o", str(copy), "--levels", "2", "--interim", "--no-progress"]
     for item in TINY:

@@ -979,7 +979,7 @@ def interim_reading(study: Study, out_dir: Path, command: str = "",
     """The tables and figure of :func:`converge` for the levels of ``study`` found in ``out_dir``,
     completed or under way, written into ``out_dir/interim``. Returns what :func:`converge` does,
     with no sweep outcome (None). A folder that holds none of the study's levels is refused."""
-    from detachwave.run.checkpoint import stored_config_hash
+    from detachwave.run.checkpoint import config_hashes, stored_config_hash
     from detachwave.sweep.dask_runner import _check_stale
 
     if not (out_dir / "sweep.json").is_file():
@@ -993,7 +993,7 @@ def interim_reading(study: Study, out_dir: Path, command: str = "",
     _check_stale(study.points, out_dir)         # a completed level of another config
     stale = [p.id for p, s in zip(study.points, (level_state(p, out_dir, True) for p in study.points))
              if s["status"] == "under way"
-             and stored_config_hash(store.point_dir(out_dir, p.id)) not in p.config_hashes]
+             and stored_config_hash(store.point_dir(out_dir, p.id)) not in config_hashes(p.config)]
     if stale:
         raise UserInputError(f"'{out_dir}': the level(s) {', '.join(stale)} under way run another config "
                              "than this one (their checkpoint's config hash differs); give --interim "
