@@ -377,6 +377,7 @@ def test_interim_reads_a_level_under_way_from_its_checkpoint(study, tmp_path):
     t_end = float(part["time"][-1])
     assert summary["window"]["end_s"] == pytest.approx(t_end, rel=1e-12)
     assert [r["status"] for r in summary["level_results"]] == ["completed", "under way"]
+    assert summary["level_results"][1]["wall_time"] is None         # not known before the end
     ramp = 1.0e-4                                   # loading.ramp_time of the defaults
     for k, path in enumerate([copy / "points" / table["point"].iloc[0] / "result.nc", fine / RESULT_COPY]):
         with xr.open_dataset(path, engine="h5netcdf") as ds:

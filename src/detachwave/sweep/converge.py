@@ -399,6 +399,8 @@ def measure(study: Study, out_dir: Path, interim: bool = False) -> tuple[list[Le
         if ds is not None:
             for name in ("n_elements", "time_step", "n_steps", "wall_time"):
                 metrics.setdefault(name, _num(ds.attrs.get(name)))
+            if s["status"] == "under way":       # written when the run ends: not known yet
+                metrics["n_steps"] = metrics["wall_time"] = math.nan
         results.append(LevelResult(p, s, metrics, ds, analysis))
     return results, t_end
 
